@@ -1,0 +1,70 @@
+"""ament_python package srbmpc_ros: also pip-installable (`pip install -e .[ros,dev]`)."""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'srbmpc_ros'
+
+
+def tree(folder):
+    """data_files entries installing `folder` recursively under share/<package>/."""
+    entries = []
+    for root, _dirs, files in os.walk(folder):
+        paths = [os.path.join(root, f) for f in files if not f.endswith('.pyc')]
+        if paths:
+            entries.append((os.path.join('share', PACKAGE, root), paths))
+    return entries
+
+
+CONSOLE_SCRIPTS = [
+    'srbmpc_srb_sim = srbmpc_ros.tools.srb_sim_cli:main',
+    'srbmpc_flip_trajopt = srbmpc_ros.tools.flip_trajopt:main',
+    'srbmpc_bench = srbmpc_ros.tools.bench:main',
+]
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
+        *tree('config'),
+        *tree('urdf'),
+    ],
+    python_requires='>=3.10',
+    install_requires=[
+        'numpy>=1.24',
+        'scipy>=1.10',
+        'osqp>=0.6.3',
+        'pybullet>=3.2.5',
+        'python-can>=4.3',
+        'pyyaml>=6',
+        'matplotlib>=3.7',
+    ],
+    extras_require={
+        # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install. On a ROS install
+        # (/opt/ros/jazzy sourced) rclpy is already there: do not install this extra.
+        'ros': [
+            'ros-jazzy-rclpy[fastrtps]==7.1.6',
+            'ros-jazzy-common-interfaces==5.3.6',
+        ],
+        'fast': ['daqp>=0.5'],
+        'trajopt': ['casadi>=3.6'],
+        'dev': [
+            'pytest>=7',
+            'pytest-timeout>=2.1',
+            'daqp>=0.5',
+            'casadi>=3.6',
+        ],
+    },
+    zip_safe=True,
+    maintainer='srbmpc_ros developers',
+    maintainer_email='dev@srbmpc-ros.invalid',
+    description='SO(3) single-rigid-body MPC for quadrupeds (Ding et al. 2019) on ROS 2.',
+    license='BSD-3-Clause',
+    tests_require=['pytest'],
+    entry_points={'console_scripts': CONSOLE_SCRIPTS},
+)

@@ -1,0 +1,1 @@
+"""Pure core: numpy/scipy/osqp only. Nothing here imports rclpy, pybullet or python-can."""

@@ -1,0 +1,115 @@
+"""Robot descriptions: config/robots/<name>.yaml -> RobotModel. No robot constant lives in code."""
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..errors import ConfigError
+from ..resources import config_path
+from .legs import LEGS
+
+DEFAULT_ROBOT = 'panther'
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """Single-rigid-body parameters of a robot (SI units, body frame x forward, y left, z up).
+
+    hip_positions_body / nominal_feet_body: shape (4, 3), rows in LEGS order, relative to the
+    CoM in the body frame. `description` keeps the whole YAML for the sections later layers
+    read (joints, limits, gains).
+    """
+
+    name: str
+    mass_kg: float
+    inertia_body: np.ndarray
+    nominal_height_m: float
+    hip_positions_body: np.ndarray
+    nominal_feet_body: np.ndarray
+    link_lengths_m: dict
+    gravity_mps2: float = 9.81
+    description: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def weight_n(self) -> float:
+        """m g in N."""
+        return self.mass_kg * self.gravity_mps2
+
+    @property
+    def inertia_inv(self) -> np.ndarray:
+        return np.linalg.inv(self.inertia_body)
+
+
+def _vector(value: Any, shape: tuple, what: str, source: str) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f'{source}: {what} must be numbers, got {value!r}') from err
+    if array.shape != shape or not np.all(np.isfinite(array)):
+        raise ConfigError(f'{source}: {what} must be finite with shape {shape}, got {value!r}')
+    return array
+
+
+def _legs_table(table: Any, what: str, source: str) -> np.ndarray:
+    if not isinstance(table, dict) or set(table) != set(LEGS):
+        raise ConfigError(f'{source}: {what} must map each of {LEGS} to [x, y, z], got {table!r}')
+    return np.array([_vector(table[leg], (3,), f'{what}.{leg}', source) for leg in LEGS])
+
+
+def robot_from_dict(data: dict, source: str = '<dict>') -> RobotModel:
+    """Validate a robot description dictionary (the YAML's content)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f'{source}: a robot description must be a mapping')
+    for key in ('name', 'mass_kg', 'inertia_kgm2', 'nominal_height_m', 'hip_positions_m',
+                'nominal_feet_m', 'link_lengths_m'):
+        if key not in data:
+            raise ConfigError(f'{source}: missing key {key!r}')
+    mass = float(data['mass_kg'])
+    if not mass > 0.0:
+        raise ConfigError(f'{source}: mass_kg must be > 0, got {mass}')
+    inertia = np.asarray(data['inertia_kgm2'], dtype=float)
+    if inertia.shape == (3,):
+        inertia = np.diag(inertia)
+    if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or \
+            np.linalg.eigvalsh(inertia).min() <= 0.0:
+        raise ConfigError(f'{source}: inertia_kgm2 must be 3 positive diagonal entries or a '
+                          f'symmetric positive definite 3x3, got {data["inertia_kgm2"]!r}')
+    height = float(data['nominal_height_m'])
+    if not height > 0.0:
+        raise ConfigError(f'{source}: nominal_height_m must be > 0, got {height}')
+    links = data['link_lengths_m']
+    if not isinstance(links, dict) or not all(float(v) >= 0.0 for v in links.values()):
+        raise ConfigError(f'{source}: link_lengths_m must map link names to lengths >= 0')
+    return RobotModel(
+        name=str(data['name']), mass_kg=mass, inertia_body=inertia, nominal_height_m=height,
+        hip_positions_body=_legs_table(data['hip_positions_m'], 'hip_positions_m', source),
+        nominal_feet_body=_legs_table(data['nominal_feet_m'], 'nominal_feet_m', source),
+        link_lengths_m={k: float(v) for k, v in links.items()},
+        gravity_mps2=float(data.get('gravity_mps2', 9.81)), description=data)
+
+
+def robot_file(name_or_path: str) -> Path:
+    """The YAML file of a robot given by name (config/robots/<name>.yaml) or by path."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in ('.yaml', '.yml'):
+        if not candidate.is_file():
+            raise ConfigError(f'robot description {name_or_path!r} does not exist')
+        return candidate
+    path = config_path('robots', f'{name_or_path}.yaml')
+    if not path.is_file():
+        known = sorted(p.stem for p in path.parent.glob('*.yaml'))
+        raise ConfigError(f'unknown robot {name_or_path!r}; known robots: {known}')
+    return path
+
+
+def load_robot(name_or_path: str = DEFAULT_ROBOT) -> RobotModel:
+    """Load and validate a robot description by name or YAML path."""
+    path = robot_file(name_or_path)
+    with open(path, encoding='utf-8') as stream:
+        try:
+            data = yaml.safe_load(stream)
+        except yaml.YAMLError as err:
+            raise ConfigError(f'{path}: invalid YAML: {err}') from err
+    return robot_from_dict(data, str(path))

@@ -1,0 +1,138 @@
+"""SO(3) tools: hat/vee, exp/log maps, the configuration error function of the paper.
+
+Conventions: R maps body-frame vectors to the world frame; vec() stacks columns
+(Fortran order), as the Kronecker identities of the paper's eq. (15) assume.
+"""
+import warnings
+
+import numpy as np
+
+_SMALL_ANGLE = 1e-6
+
+
+def hat(w: np.ndarray) -> np.ndarray:
+    """Skew matrix of a 3-vector: hat(w) @ v == cross(w, v)."""
+    return np.array([[0.0, -w[2], w[1]],
+                     [w[2], 0.0, -w[0]],
+                     [-w[1], w[0], 0.0]])
+
+
+def vee(S: np.ndarray) -> np.ndarray:
+    """Inverse of hat (of the skew part of S)."""
+    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
+
+
+def vec(M: np.ndarray) -> np.ndarray:
+    """Column-stacking vectorization of a matrix (shape (9,) for 3x3)."""
+    return np.asarray(M).reshape(-1, order='F')
+
+
+def unvec(v: np.ndarray) -> np.ndarray:
+    """Inverse of vec for a 3x3 matrix."""
+    return np.asarray(v).reshape(3, 3, order='F')
+
+
+def exp(w: np.ndarray) -> np.ndarray:
+    """Exponential map so(3) -> SO(3) (Rodrigues), exact to rounding near 0."""
+    w = np.asarray(w, dtype=float)
+    theta = float(np.linalg.norm(w))
+    W = hat(w)
+    if theta < _SMALL_ANGLE:
+        return np.eye(3) + W + 0.5 * W @ W
+    return (np.eye(3) + np.sin(theta) / theta * W
+            + (1.0 - np.cos(theta)) / theta**2 * W @ W)
+
+
+def log(R: np.ndarray) -> np.ndarray:
+    """Logarithm map SO(3) -> R^3 (the vee of log R), angle in [0, pi].
+
+    Robust at 0 (series) and near pi (axis from the symmetric part, sign from the skew part).
+    """
+    R = np.asarray(R, dtype=float)
+    cos_theta = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
+    theta = float(np.arccos(cos_theta))
+    skew = vee(R)  # = sin(theta) * axis
+    if theta < _SMALL_ANGLE:
+        return skew * (1.0 + theta**2 / 6.0)
+    if np.pi - theta > 1e-3:
+        return skew * (theta / np.sin(theta))
+    # Near pi: R + R^T = 2 cos(theta) I + 2 (1 - cos(theta)) a a^T.
+    B = (R + R.T - 2.0 * cos_theta * np.eye(3)) / (2.0 * (1.0 - cos_theta))
+    i = int(np.argmax(np.diag(B)))
+    axis = B[:, i] / np.sqrt(max(B[i, i], 1e-300))
+    if axis @ skew < 0.0:
+        axis = -axis
+    return theta * axis
+
+
+def right_jacobian_inverse(e: np.ndarray) -> np.ndarray:
+    """J_r^-1(e): log(exp(e) exp(d)) = e + J_r^-1(e) d + O(|d|^2)."""
+    theta = float(np.linalg.norm(e))
+    E = hat(e)
+    if theta < 1e-4:
+        return np.eye(3) + 0.5 * E + E @ E / 12.0
+    coeff = 1.0 / theta**2 - (1.0 + np.cos(theta)) / (2.0 * theta * np.sin(theta))
+    return np.eye(3) + 0.5 * E + coeff * E @ E
+
+
+def rot_x(angle: float) -> np.ndarray:
+    """Rotation about the x axis by angle (rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """Rotation about the y axis by angle (rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation about the z axis by angle (rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def project(M: np.ndarray) -> np.ndarray:
+    """Nearest rotation matrix to M (polar decomposition by SVD)."""
+    U, _s, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt
+
+
+def angle_between(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Geodesic distance |log(R_a^T R_b)| in rad."""
+    return float(np.linalg.norm(log(R_a.T @ R_b)))
+
+
+def yaw_of(R: np.ndarray) -> float:
+    """Heading of the body x axis projected on the ground plane (rad)."""
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def kp_from_qr(Q_R: np.ndarray, warn: bool = True) -> np.ndarray:
+    """K_p from Q_R by eq. (22): 1/4 (tr(K_p) I + K_p) = Q_R  =>  K_p = 4 Q_R - tr(Q_R) I.
+
+    Warns (RuntimeWarning) when K_p is not positive definite: the configuration error
+    function (20) is then not a valid orientation cost (e.g. Q_R = diag(1e3, 0, 0)).
+    """
+    Q_R = np.asarray(Q_R, dtype=float)
+    K_p = 4.0 * Q_R - np.trace(Q_R) * np.eye(3)
+    eigenvalues = np.linalg.eigvalsh(0.5 * (K_p + K_p.T))
+    if warn and eigenvalues.min() <= 0.0:
+        warnings.warn(
+            f'K_p = 4 Q_R - tr(Q_R) I from Q_R diagonal {np.diag(Q_R).tolist()} is not positive '
+            f'definite (eigenvalues {np.round(eigenvalues, 6).tolist()}): the orientation cost '
+            f'Psi (eq. 20) is indefinite; use balanced Q_R weights (each below the sum of the '
+            f'other two) or the eta formulation', RuntimeWarning, stacklevel=2)
+    return K_p
+
+
+def g_p_from_kp(K_p: np.ndarray) -> np.ndarray:
+    """G_p = tr(K_p) I - K_p (eq. 20)."""
+    return np.trace(K_p) * np.eye(3) - K_p
+
+
+def psi(R_d: np.ndarray, R: np.ndarray, G_p: np.ndarray) -> float:
+    """Configuration error function Psi(R_d^T R) = 1/2 tr(G_p (I - R_d^T R)) (eq. 20)."""
+    return 0.5 * float(np.trace(G_p @ (np.eye(3) - R_d.T @ R)))
