@@ -1,0 +1,67 @@
+# Gait presets. Leg i is in stance while (t / T + offset_i) mod 1 < stance_s / T,
+# T = stance_s + swing_s. mpc_dt_s and horizon are the MPC's step and horizon for the gait;
+# weights names a preset in config/weights/. foothold_gain k: foothold = hip + k T_stance v_d
+# + sqrt(z0 / g) (v - v_d). Offsets are in LEGS order FL, FR, HL, HR.
+gaits:
+  stand:
+    stance_s: 1.0
+    swing_s: 0.0
+    offsets: {FL: 0.0, FR: 0.0, HL: 0.0, HR: 0.0}
+    mpc_dt_s: 0.02
+    horizon: 7
+    weights: stand
+  trot:           # the paper's walking trot (Sec. III-A-1): stance 0.4 s, swing 0.2 s
+    stance_s: 0.4
+    swing_s: 0.2
+    offsets: {FL: 0.0, FR: 0.5, HL: 0.5, HR: 0.0}
+    mpc_dt_s: 0.02
+    horizon: 7
+    weights: trot
+    swing_height_m: 0.06
+    foothold_gain: 0.5
+  bound:          # the paper's bound (Sec. III-A-2): stance 0.1 s, swing 0.2 s
+    stance_s: 0.1
+    swing_s: 0.2
+    offsets: {FL: 0.0, FR: 0.0, HL: 0.5, HR: 0.5}
+    mpc_dt_s: 0.02
+    horizon: 7
+    weights: bound
+    swing_height_m: 0.08
+    foothold_gain: 0.5
+    options: {alpha_theta: 15.0}
+  pace:
+    stance_s: 0.12
+    swing_s: 0.12
+    offsets: {FL: 0.0, FR: 0.5, HL: 0.0, HR: 0.5}
+    mpc_dt_s: 0.02
+    horizon: 8
+    weights: pace
+    swing_height_m: 0.06
+    foothold_gain: 0.5
+  gallop:         # transverse gallop
+    stance_s: 0.08
+    swing_s: 0.2
+    offsets: {FL: 0.6, FR: 0.5, HL: 0.1, HR: 0.0}
+    mpc_dt_s: 0.02
+    horizon: 8
+    weights: gallop
+    swing_height_m: 0.08
+    foothold_gain: 0.5
+  pronk:
+    stance_s: 0.14
+    swing_s: 0.14
+    offsets: {FL: 0.0, FR: 0.0, HL: 0.0, HR: 0.0}
+    mpc_dt_s: 0.02
+    horizon: 8
+    weights: pronk
+    swing_height_m: 0.06
+    foothold_gain: 0.5
+  crawl:          # one leg at a time: HL, FL, HR, FR
+    stance_s: 0.3
+    swing_s: 0.1
+    offsets: {FL: 0.75, FR: 0.25, HL: 0.0, HR: 0.5}
+    mpc_dt_s: 0.02
+    horizon: 7
+    weights: trot
+    swing_height_m: 0.05
+    foothold_gain: 0.5

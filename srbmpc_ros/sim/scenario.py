@@ -1,0 +1,162 @@
+"""Scenario files (config/scenarios/*.yaml) for the single-rigid-body simulator.
+
+Schema (every key but `name`, `controller` and `duration_s` has a default):
+  name: str
+  controller: mpc | open_loop          (open_loop: the reference's feed-forward forces only)
+  robot: panther                       (config/robots/<robot>.yaml)
+  reference: gait | flip               (gait: velocity command + periodic gait; flip: the
+                                        committed trajectory optimization)
+  gait: trot                           (config/gaits.yaml), gait_overrides: {stance_s: ...}
+  weights: trot                        (config/weights/<name>.yaml, or an inline mapping)
+  formulation: vecR | eta, vecr_variant: exact | paper
+  horizon, mpc_dt_s                    (default: the gait's)
+  duration_s: float
+  metrics_after_s: 1.0                 (summary errors are taken after this time)
+  ground: {slope_deg: 0.0, mu: 0.6}    (a ramp z = x tan(slope) for x >= 0, flat for x < 0)
+  initial_state: {p: [x, y, z], v: [...], rpy_deg: [roll, pitch, yaw], w_body: [...]}
+  command: [{t, vx, vy, yaw_rate, height}, ...]   keyframes, linearly interpolated
+  disturbances: [{t, duration_s, force_n: [x, y, z], torque_nm: [x, y, z]}]  world frame,
+                                        at the CoM
+  flip: {file: flip/flip_twist_45.csv, slope_deg: 45.0}   (reference: flip)
+"""
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..core import so3
+from ..core.reference import Command
+from ..core.srb_dynamics import RigidBodyState
+from ..core.weights import MpcWeights, load_weights, weights_from_dict
+from ..errors import ConfigError
+from ..resources import config_path
+
+_KNOWN = {'name', 'controller', 'robot', 'reference', 'gait', 'gait_overrides', 'weights',
+          'formulation', 'vecr_variant', 'horizon', 'mpc_dt_s', 'duration_s',
+          'metrics_after_s', 'ground', 'initial_state', 'command', 'disturbances', 'flip',
+          'description', 'mu', 'fz_max_factor'}
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    t_s: float
+    duration_s: float
+    force_world_n: np.ndarray
+    torque_world_nm: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module docstring for the file schema)."""
+
+    name: str
+    controller: str
+    robot: str
+    reference: str
+    gait: str
+    gait_overrides: dict
+    weights: MpcWeights
+    formulation: str
+    vecr_variant: str
+    horizon: int | None
+    mpc_dt_s: float | None
+    duration_s: float
+    metrics_after_s: float
+    slope_rad: float
+    mu: float
+    fz_max_factor: float
+    initial: dict
+    keyframes: list
+    disturbances: list = field(default_factory=list)
+    flip: dict = field(default_factory=dict)
+
+    def command(self, t: float) -> Command:
+        """The command at time t (linear interpolation of the keyframes, held at the ends)."""
+        frames = self.keyframes
+        times = np.array([f['t'] for f in frames])
+        values = {key: np.interp(t, times, [f[key] for f in frames])
+                  for key in ('vx', 'vy', 'yaw_rate', 'height')}
+        return Command(float(values['vx']), float(values['vy']), float(values['yaw_rate']),
+                       float(values['height']))
+
+    def initial_state(self, nominal_height: float) -> RigidBodyState:
+        init = self.initial
+        rpy = np.radians(init.get('rpy_deg', [0.0, 0.0, 0.0]))
+        R = so3.rot_z(rpy[2]) @ so3.rot_y(rpy[1]) @ so3.rot_x(rpy[0])
+        p = np.asarray(init.get('p', [0.0, 0.0, nominal_height]), dtype=float)
+        return RigidBodyState(p, np.asarray(init.get('v', [0.0] * 3), dtype=float), R,
+                              np.asarray(init.get('w_body', [0.0] * 3), dtype=float))
+
+
+def _require(condition, message, source):
+    if not condition:
+        raise ConfigError(f'{source}: {message}')
+
+
+def scenario_from_dict(data: dict, source: str = '<dict>') -> Scenario:
+    """Validate a scenario mapping; messages name the file and the offending key."""
+    _require(isinstance(data, dict), 'a scenario must be a mapping', source)
+    unknown = sorted(set(data) - _KNOWN)
+    _require(not unknown, f'unknown keys {unknown}', source)
+    for key in ('name', 'controller', 'duration_s'):
+        _require(key in data, f'missing key {key!r}', source)
+    controller = data['controller']
+    _require(controller in ('mpc', 'open_loop'),
+             f"controller must be 'mpc' or 'open_loop', got {controller!r}", source)
+    reference = data.get('reference', 'gait')
+    _require(reference in ('gait', 'flip'), f"reference must be 'gait' or 'flip'", source)
+    weights = data.get('weights', 'trot')
+    weights = (weights_from_dict(weights, f'{source}:weights') if isinstance(weights, dict)
+               else load_weights(str(weights)))
+    duration = float(data['duration_s'])
+    _require(0.0 < duration <= 600.0, f'duration_s must be in (0, 600], got {duration}', source)
+    ground = data.get('ground', {}) or {}
+    frames = data.get('command', [{'t': 0.0}])
+    _require(isinstance(frames, list) and frames, 'command must be a list of keyframes',
+             source)
+    keyframes = []
+    for frame in frames:
+        _require(isinstance(frame, dict) and 't' in frame, f'bad command keyframe {frame!r}',
+                 source)
+        keyframes.append({'t': float(frame['t']), 'vx': float(frame.get('vx', 0.0)),
+                          'vy': float(frame.get('vy', 0.0)),
+                          'yaw_rate': float(frame.get('yaw_rate', 0.0)),
+                          'height': float(frame.get('height', 0.2))})
+    _require(all(a['t'] < b['t'] for a, b in zip(keyframes, keyframes[1:])),
+             'command keyframe times must increase', source)
+    disturbances = [Disturbance(float(d['t']), float(d['duration_s']),
+                                np.asarray(d.get('force_n', [0, 0, 0]), dtype=float),
+                                np.asarray(d.get('torque_nm', [0, 0, 0]), dtype=float))
+                    for d in data.get('disturbances', []) or []]
+    mu = float(ground.get('mu', data.get('mu', 0.6)))
+    _require(0.0 < mu <= 3.0, f'ground.mu must be in (0, 3], got {mu}', source)
+    return Scenario(
+        name=str(data['name']), controller=controller, robot=str(data.get('robot', 'panther')),
+        reference=reference, gait=str(data.get('gait', 'trot')),
+        gait_overrides=dict(data.get('gait_overrides', {}) or {}), weights=weights,
+        formulation=str(data.get('formulation', 'vecR')),
+        vecr_variant=str(data.get('vecr_variant', 'exact')),
+        horizon=int(data['horizon']) if 'horizon' in data else None,
+        mpc_dt_s=float(data['mpc_dt_s']) if 'mpc_dt_s' in data else None,
+        duration_s=duration, metrics_after_s=float(data.get('metrics_after_s', 1.0)),
+        slope_rad=float(np.radians(ground.get('slope_deg', 0.0))), mu=mu,
+        fz_max_factor=float(data.get('fz_max_factor', 3.0)),
+        initial=dict(data.get('initial_state', {}) or {}), keyframes=keyframes,
+        disturbances=disturbances, flip=dict(data.get('flip', {}) or {}))
+
+
+def load_scenario(path_or_name: str, **overrides) -> Scenario:
+    """Load config/scenarios/<name>.yaml or a path; keyword overrides replace top-level keys."""
+    path = Path(path_or_name)
+    if not path.suffix:
+        path = config_path('scenarios', f'{path_or_name}.yaml')
+    if not path.is_file():
+        raise ConfigError(f'scenario file {str(path)!r} does not exist')
+    with open(path, encoding='utf-8') as stream:
+        try:
+            data = yaml.safe_load(stream)
+        except yaml.YAMLError as err:
+            raise ConfigError(f'{path}: invalid YAML: {err}') from err
+    data.update(overrides)
+    return scenario_from_dict(data, str(path))

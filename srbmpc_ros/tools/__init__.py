@@ -1,0 +1,1 @@
+"""Command-line tools: SRB simulator, benchmarks, trajectory optimization, demo."""
