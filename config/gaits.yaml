@@ -20,11 +20,13 @@ gaits:
     swing_height_m: 0.06
     foothold_gain: 0.5
   bound:          # the paper's bound (Sec. III-A-2): stance 0.1 s, swing 0.2 s
+    # MPC step 0.01 s: at 0.02 s (horizon 7) the touchdown pitch did not repeat (0.007-0.04
+    # rad between cycles, weights-dependent); a 0.3 s horizon at 0.02 s was worse still.
     stance_s: 0.1
     swing_s: 0.2
     offsets: {FL: 0.0, FR: 0.0, HL: 0.5, HR: 0.5}
-    mpc_dt_s: 0.02
-    horizon: 7
+    mpc_dt_s: 0.01
+    horizon: 14
     weights: bound
     swing_height_m: 0.08
     foothold_gain: 0.5

@@ -34,7 +34,8 @@ def profile_for(gait: Gait, robot: RobotModel) -> GaitProfile:
     """The gait's vertical/pitch profile: impulse scaling for gaits with flight phases."""
     mode = str(gait.options.get('vertical_reference',
                                 'impulse' if gait.name in IMPULSE_GAITS else 'static'))
-    return GaitProfile(gait, robot, mode, float(gait.options.get('alpha_theta', 0.0)))
+    return GaitProfile(gait, robot, mode, float(gait.options.get('alpha_theta', 0.0)),
+                       bool(gait.options.get('horizontal_reference', False)))
 
 
 def mpc_settings_for(gait: Gait, **overrides) -> MpcSettings:

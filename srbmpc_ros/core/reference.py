@@ -34,11 +34,13 @@ class GaitProfile:
     """Periodic vertical force, height and pitch profiles of a gait, tabulated over a period.
 
     mode 'static': weight split over the stance feet, flat height and pitch.
-    mode 'impulse': half-sine vertical impulses (and, for alpha_theta > 0, the pitch profile).
+    mode 'impulse': half-sine vertical impulses (and, for alpha_theta > 0, the pitch profile);
+    horizontal: also a forward-force reference that makes each stance wrench produce the
+    pitch torque profile (off by default: in our bound runs it made the orbit less regular).
     """
 
     def __init__(self, gait: Gait, robot: RobotModel, mode: str, alpha_theta: float = 0.0,
-                 resolution_s: float = 5e-4):
+                 horizontal: bool = False, resolution_s: float = 5e-4):
         self.gait, self.robot, self.mode = gait, robot, mode
         self.alpha_theta = alpha_theta
         T = gait.period_s
@@ -62,6 +64,13 @@ class GaitProfile:
                     elif hind and not front:
                         pitch_torque[k] = shape * np.sin(np.pi * s[2])
             self._fz = fz
+            # horizontal force making the stance wrench match the pitch torque profile:
+            # tau_y = -h f_x - x f_z per foot (foot at (x, ., -h) from the CoM)
+            count = np.maximum(fz.astype(bool).sum(axis=1, keepdims=True), 1)
+            x_feet = robot.nominal_feet_body[:, 0]
+            h = robot.nominal_height_m
+            self._fx = np.where(fz > 0.0, -(pitch_torque[:, None] / count + x_feet * fz) / h,
+                                0.0) if horizontal else np.zeros_like(fz)
             self._z, self._zdot = self._periodic_integral(fz.sum(axis=1) / robot.mass_kg
                                                           - robot.gravity_mps2, dt)
             self._pitch, self._pitch_rate = self._periodic_integral(
@@ -90,6 +99,12 @@ class GaitProfile:
             count = np.maximum(contact.sum(axis=1, keepdims=True), 1)
             return np.where(contact, self.robot.weight_n / count, 0.0)
         return np.where(contact, self._lookup(self._fz, times), 0.0)
+
+    def horizontal_forces(self, times, contact) -> np.ndarray:
+        """(len(times), 4) reference forward forces (N, heading frame)."""
+        if self._fz is None:
+            return np.zeros((len(times), 4))
+        return np.where(np.asarray(contact, dtype=bool), self._lookup(self._fx, times), 0.0)
 
     def height_offset(self, times):
         """(z offset m, z rate m/s) at the given times."""
@@ -176,6 +191,9 @@ class VelocityReference:
         p, v, R, w = self.sample(t, command, np.arange(1, horizon + 1) * dt_s)
         force_times = t + (np.arange(horizon) + 0.5) * dt_s
         fz = self.profile.vertical_forces(force_times, contact)
+        fx = self.profile.horizontal_forces(force_times, contact)
         u = np.zeros((horizon, 4, 3))
+        u[:, :, 0] = np.cos(self._yaw) * fx
+        u[:, :, 1] = np.sin(self._yaw) * fx
         u[:, :, 2] = fz
         return MpcReference(p, v, R, w, u.reshape(horizon, 12))

@@ -229,3 +229,11 @@ class SafetySupervisor:
             return (f'body tilt roll {roll:.2f} rad, pitch {pitch:.2f} rad beyond '
                     f'{self.limits.max_tilt_rad:.2f} rad')
         return ''
+
+
+def roll_pitch_from_quaternion(x: float, y: float, z: float, w: float) -> Tuple[float, float]:
+    """Roll and pitch (rad, ZYX Euler) of the body in the world from a unit quaternion
+    (x, y, z, w order, as in geometry_msgs)."""
+    roll = float(np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
+    pitch = float(np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
+    return roll, pitch

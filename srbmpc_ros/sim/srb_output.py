@@ -92,7 +92,7 @@ def bound_orbit_metrics(result: SimResult) -> dict:
         'front_touchdown_pitch_rad': pitch.tolist(),
         'touchdown_pitch_max_step_rad': float(np.abs(np.diff(pitch)).max())
         if len(pitch) > 1 else float('nan'),
-        'pitch_amplitude_rad': float(np.ptp(pitch_angles(result)[result.t >= 1.0])),
+        'pitch_amplitude_rad': float(np.ptp(pitch_angles(result)[result.t >= result.t[-1] - 2.0])),
     }
 
 

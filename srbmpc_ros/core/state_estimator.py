@@ -1,0 +1,241 @@
+"""Base state estimator: orientation from an AHRS-type IMU, position and velocity from a linear
+Kalman filter fusing IMU acceleration (process) with stance-leg kinematics (measurement), as
+on MIT Cheetah 3 (Bledt et al., IROS 2018). No ground truth, no mocap.
+
+KF state x (18,), world frame: [p (3) body-frame origin m, v (3) m/s, feet (4 x 3) m, the
+foot-sphere centres, LEGS order]. Process over dt = t - t_previous:
+    p += v dt + a dt^2 / 2,  v += a dt,  feet constant,  a = R f_imu + g (f_imu the
+    accelerometer's specific force in the body frame, g = (0, 0, -gravity));
+    Q: velocity q_a^2 dt, position q_p^2 dt, foot q_f^2 dt with q_f blended by contact trust
+    between the stance and the (large) swing value, so swing feet move freely.
+Measurements per leg i (r_i = foot_position_i(q), the foot in the body frame):
+    feet_i - p = R r_i                      (all legs; swing feet just follow it),
+    v = -R (w x r_i + J_i qd_i)              (stance: the foot does not slide),
+    feet_i,z = ground_height + foot_radius   (stance: the foot is on flat ground),
+with the last two weighted by the contact trust c_i in [0, 1] (variance / c_i; c_i = 0
+drops them).
+"""
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..errors import ConfigError, MessageError
+from .leg_kinematics import NUM_JOINTS, LegKinematics
+from .legs import NUM_LEGS
+from .robot import RobotModel
+
+STATE_DIM = 18
+_P, _V = slice(0, 3), slice(3, 6)
+
+
+def _foot(i: int) -> slice:
+    return slice(6 + 3 * i, 9 + 3 * i)
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """One IMU sample at t_s: AHRS orientation world <- body as a unit quaternion (x, y, z,
+    w); angular velocity (body frame, rad/s); specific force R^T (a - g) (body frame, m/s^2,
+    +g along body z when level and at rest)."""
+
+    t_s: float
+    quat_xyzw: np.ndarray
+    w_body_radps: np.ndarray
+    specific_force_body_mps2: np.ndarray
+
+    @property
+    def R_world_body(self) -> np.ndarray:
+        """The orientation as a rotation matrix (body vectors -> world)."""
+        return Rotation.from_quat(self.quat_xyzw).as_matrix()
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """KF noise settings (see the module docstring). Densities are per sqrt(Hz): the
+    discrete process variance of one update is density^2 dt; measurement values are 1-sigma
+    per axis."""
+
+    process_accel_density: float = 0.5         # m s^-2 / sqrt(Hz), velocity random walk
+    process_position_density: float = 0.002    # m / sqrt(Hz)
+    process_foot_stance_density: float = 0.002  # m / sqrt(Hz): slip of a stance foot
+    process_foot_swing_density: float = 10.0   # m / sqrt(Hz): a swing foot goes anywhere
+    foot_position_std_m: float = 0.005         # kinematics: encoders, link lengths, AHRS
+    foot_velocity_std_mps: float = 0.05        # kinematics: encoder velocity, w noise
+    foot_height_std_m: float = 0.01            # flat-ground assumption
+    ground_height_m: float = 0.0               # world z of the ground under the feet
+    initial_position_std_m: float = 0.01
+    initial_velocity_std_mps: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if name != 'ground_height_m' and not (np.isfinite(value) and value > 0.0):
+                raise ConfigError(f'estimator setting {name} must be finite and > 0, '
+                                  f'got {value!r}')
+
+    @staticmethod
+    def from_robot(robot: RobotModel) -> 'EstimatorSettings':
+        """The robot description's `estimator` section (missing keys keep the defaults)."""
+        section = robot.description.get('estimator', {}) or {}
+        known = set(EstimatorSettings.__dataclass_fields__)
+        unknown = sorted(set(section) - known)
+        if unknown:
+            raise ConfigError(f'robot {robot.name!r}: unknown estimator settings {unknown}; '
+                              f'known: {sorted(known)}')
+        return EstimatorSettings(**{k: float(v) for k, v in section.items()})
+
+
+@dataclass(frozen=True)
+class StateEstimate:
+    """The estimate at t_s: body-frame origin position p_world (m) and velocity v_world
+    (m/s) in the world (odom) frame; orientation R_world_body / quat_xyzw; body rate w_body
+    (rad/s); feet_world (4, 3) foot-sphere centres; 1-sigma of p and v (3,) each."""
+
+    t_s: float
+    p_world: np.ndarray
+    v_world: np.ndarray
+    R_world_body: np.ndarray
+    quat_xyzw: np.ndarray
+    w_body: np.ndarray
+    feet_world: np.ndarray
+    position_std_m: np.ndarray
+    velocity_std_mps: np.ndarray
+
+
+class StateEstimator:
+    """The filter. Call reset(t) once, then update(t, ...) at the sensor rate."""
+
+    def __init__(self, kinematics: LegKinematics, settings: EstimatorSettings = EstimatorSettings(),
+                 foot_radius_m: float = 0.0, gravity_mps2: float = 9.81) -> None:
+        if not foot_radius_m >= 0.0:
+            raise ConfigError(f'foot_radius_m must be >= 0, got {foot_radius_m}')
+        self.kinematics = kinematics
+        self.settings = settings
+        self.foot_radius_m = float(foot_radius_m)
+        self.gravity_world = np.array([0.0, 0.0, -float(gravity_mps2)])
+        self.reset(0.0)
+
+    @classmethod
+    def from_robot(cls, robot: RobotModel) -> 'StateEstimator':
+        """Kinematics, foot radius, gravity and the `estimator` section of a description."""
+        return cls(LegKinematics.from_robot(robot), EstimatorSettings.from_robot(robot),
+                   float(robot.description.get('foot_radius_m', 0.0)), robot.gravity_mps2)
+
+    def reset(self, t_s: float, p_world: Optional[np.ndarray] = None,
+              v_world: Optional[np.ndarray] = None) -> None:
+        """Forget the past. p_world: the starting position (default: x = y = 0 and the height
+        from the stance feet at the first update); v_world defaults to 0."""
+        self._t_s = float(t_s)
+        self._initial_p = None if p_world is None else np.asarray(p_world, dtype=float).copy()
+        self._initial_v = np.zeros(3) if v_world is None else np.asarray(v_world, float).copy()
+        self._x = np.zeros(STATE_DIM)
+        self._P = np.eye(STATE_DIM)
+        self._initialised = False
+
+    def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: np.ndarray) -> None:
+        s = self.settings
+        if self._initial_p is not None:
+            p = self._initial_p
+        else:
+            stance = trust > 0.5
+            relative = (feet_body @ R.T)[stance if stance.any() else slice(None)]
+            height = s.ground_height_m + self.foot_radius_m - relative[:, 2].mean()
+            p = np.array([0.0, 0.0, height])
+        self._x[_P] = p
+        self._x[_V] = self._initial_v
+        for i in range(NUM_LEGS):
+            self._x[_foot(i)] = p + R @ feet_body[i]
+        self._P = np.diag(np.concatenate([
+            np.full(3, s.initial_position_std_m ** 2), np.full(3, s.initial_velocity_std_mps ** 2),
+            np.full(3 * NUM_LEGS, s.initial_position_std_m ** 2 + s.foot_position_std_m ** 2)]))
+        self._initialised = True
+
+    def update(self, t_s: float, imu: ImuReading, joint_q: np.ndarray, joint_qd: np.ndarray,
+               contact: np.ndarray) -> StateEstimate:
+        """One predict + correct at t_s (s, not before the previous update).
+
+        joint_q rad, joint_qd rad/s: (12,) in joint order; contact: (4,) stance trust in
+        [0, 1] (bools work), LEGS order. Raises MessageError on non-finite or misshaped input
+        and on time going backwards.
+        """
+        q = np.asarray(joint_q, dtype=float)
+        qd = np.asarray(joint_qd, dtype=float)
+        trust = np.clip(np.asarray(contact, dtype=float), 0.0, 1.0)
+        quat = np.asarray(imu.quat_xyzw, dtype=float)
+        w_body = np.asarray(imu.w_body_radps, dtype=float)
+        f_body = np.asarray(imu.specific_force_body_mps2, dtype=float)
+        for name, value, shape in (('joint_q', q, (NUM_JOINTS,)), ('joint_qd', qd, (NUM_JOINTS,)),
+                                   ('contact', trust, (NUM_LEGS,)), ('imu quaternion', quat, (4,)),
+                                   ('imu angular velocity', w_body, (3,)),
+                                   ('imu specific force', f_body, (3,))):
+            if value.shape != shape or not np.all(np.isfinite(value)):
+                raise MessageError(f'state estimator: {name} must be finite with shape {shape},'
+                                   f' got {value.tolist()}')
+        if not np.linalg.norm(quat) > 0.5:
+            raise MessageError(f'state estimator: imu quaternion {quat.tolist()} is not unit')
+        dt = float(t_s) - self._t_s
+        if dt < 0.0:
+            raise MessageError(f'state estimator: time went back from {self._t_s} to {t_s} s')
+        R = Rotation.from_quat(quat).as_matrix()
+        feet_body = self.kinematics.foot_positions(q)
+        if not self._initialised:
+            self._initialise(R, feet_body, trust)
+        else:
+            self._predict(dt, R @ f_body + self.gravity_world, trust)
+        self._correct(R, w_body, feet_body, self.kinematics.foot_velocities(q, qd), trust)
+        self._t_s = float(t_s)
+        std = np.sqrt(np.diag(self._P))
+        return StateEstimate(
+            t_s=self._t_s, p_world=self._x[_P].copy(), v_world=self._x[_V].copy(),
+            R_world_body=R, quat_xyzw=quat / np.linalg.norm(quat), w_body=w_body.copy(),
+            feet_world=self._x[6:].reshape(NUM_LEGS, 3).copy(), position_std_m=std[_P],
+            velocity_std_mps=std[_V])
+
+    def _predict(self, dt: float, a_world: np.ndarray, trust: np.ndarray) -> None:
+        s = self.settings
+        A = np.eye(STATE_DIM)
+        A[_P, _V] = dt * np.eye(3)
+        self._x = A @ self._x
+        self._x[_P] += 0.5 * dt ** 2 * a_world
+        self._x[_V] += dt * a_world
+        foot_var = (trust * s.process_foot_stance_density ** 2
+                    + (1.0 - trust) * s.process_foot_swing_density ** 2) * dt
+        Q = np.diag(np.concatenate([np.full(3, s.process_position_density ** 2 * dt),
+                                    np.full(3, s.process_accel_density ** 2 * dt),
+                                    np.repeat(foot_var, 3)]))
+        self._P = A @ self._P @ A.T + Q
+
+    def _correct(self, R, w_body, feet_body, feet_velocity_body, trust) -> None:
+        s = self.settings
+        rows, values, variances = [], [], []
+        for i in range(NUM_LEGS):
+            for axis in range(3):
+                h = np.zeros(STATE_DIM)
+                h[axis] = -1.0
+                h[6 + 3 * i + axis] = 1.0
+                rows.append(h)
+            values.extend(R @ feet_body[i])
+            variances.extend([s.foot_position_std_m ** 2] * 3)
+            if trust[i] <= 0.0:
+                continue
+            velocity = -R @ (np.cross(w_body, feet_body[i]) + feet_velocity_body[i])
+            for axis in range(3):
+                h = np.zeros(STATE_DIM)
+                h[3 + axis] = 1.0
+                rows.append(h)
+            values.extend(velocity)
+            variances.extend([s.foot_velocity_std_mps ** 2 / trust[i]] * 3)
+            h = np.zeros(STATE_DIM)
+            h[6 + 3 * i + 2] = 1.0
+            rows.append(h)
+            values.append(s.ground_height_m + self.foot_radius_m)
+            variances.append(s.foot_height_std_m ** 2 / trust[i])
+        H = np.array(rows)
+        innovation = np.asarray(values) - H @ self._x
+        PHt = self._P @ H.T
+        S = H @ PHt + np.diag(variances)
+        K = np.linalg.solve(S, PHt.T).T
+        self._x = self._x + K @ innovation
+        self._P = self._P - K @ PHt.T
+        self._P = 0.5 * (self._P + self._P.T)

@@ -1,0 +1,154 @@
+"""What the CiA 402 and MIT backends share: buses, joint arrays, bus-error bookkeeping.
+
+A backend turns one control cycle into frames: `read(t_s)` drains the buses (latest values
+and events) into a Feedback; `write(t_s, modes, targets)` sends the cycle's frames. Faults it
+reports are *present conditions or new events* per joint; the safety supervisor latches them.
+"""
+from dataclasses import dataclass
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .bus import CAN_ERR_ACK, CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_RESTARTED, BusWorker
+from .joint_config import HardwareConfig
+from .safety import JointMode
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """One cycle's joint state (joint side: rad, rad/s, N m; arrays shape (n,))."""
+
+    q_rad: np.ndarray
+    qd_radps: np.ndarray
+    tau_nm: np.ndarray
+    fresh: np.ndarray                       # bool: a frame arrived this cycle
+    faults: List[Optional[str]]             # present fault condition / new event per joint
+    enabled: np.ndarray                     # bool: drive powered (op enabled / motor mode)
+
+
+@dataclass(frozen=True)
+class JointTargets:
+    """What a cycle asks of each joint (joint side, arrays shape (n,)): feed-forward torque
+    N m, and for drives that run the PD law themselves (MIT) position/velocity targets with
+    their gains (kp N m/rad, kd N m s/rad; 0 = term unused)."""
+
+    effort_nm: np.ndarray
+    q_des_rad: np.ndarray
+    qd_des_radps: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+
+
+class DriveBackend:
+    """Base class. `open_worker(channel) -> BusWorker` opens (or reopens) one bus."""
+
+    #: True where the drive evaluates kp/kd itself (MIT); False: torque only (CiA 402).
+    pd_on_drive = False
+
+    def __init__(self, config: HardwareConfig, open_worker: Callable[[str], BusWorker],
+                 period_s: float):
+        self.config, self.period_s = config, period_s
+        self._open_worker = open_worker
+        self.names = config.joint_names
+        self.n = len(self.names)
+        self.index = {name: j for j, name in enumerate(self.names)}
+        self.workers: Dict[str, BusWorker] = {ch: open_worker(ch) for ch in config.buses}
+        self.bus_of = [j.bus for j in config.joints]
+        self.q = np.zeros(self.n)
+        self.qd = np.zeros(self.n)
+        self.tau = np.zeros(self.n)
+        self.missed = np.zeros(self.n, dtype=int)
+        self.missed_total = np.zeros(self.n, dtype=int)
+        self.bus_fault: Dict[str, Optional[str]] = {ch: None for ch in config.buses}
+        self.bus_warnings: Dict[str, Dict[str, int]] = {
+            ch: {'error_passive_or_warning': 0, 'ack_errors': 0, 'restarted': 0,
+                 'bus_off': 0} for ch in config.buses}
+        self._tx_fail_streak = {ch: 0 for ch in config.buses}
+        self._tx_failed_cycle = {ch: False for ch in config.buses}
+
+    # --- bus events ------------------------------------------------------------------------
+    def _bus_event(self, channel: str, item) -> None:
+        """Error frames / receive failures: bus-off and receive errors are bus faults."""
+        warnings = self.bus_warnings[channel]
+        if item.arbitration_id < 0:
+            self.bus_fault[channel] = self.workers[channel].receive_error or 'receive failed'
+            return
+        bits = item.arbitration_id
+        if bits & CAN_ERR_BUSOFF:
+            warnings['bus_off'] += 1
+            self.bus_fault[channel] = f'bus-off on {channel} (error frame 0x{bits:03X})'
+        if bits & CAN_ERR_CRTL:
+            warnings['error_passive_or_warning'] += 1
+        if bits & CAN_ERR_ACK:
+            warnings['ack_errors'] += 1
+        if bits & CAN_ERR_RESTARTED:
+            warnings['restarted'] += 1
+
+    def _send(self, channel: str, arbitration_id: int, data: bytes) -> None:
+        if not self.workers[channel].send(arbitration_id, data):
+            self._tx_failed_cycle[channel] = True
+
+    def _end_write(self) -> None:
+        """Per bus: a transmit failure in N consecutive cycles is a bus fault."""
+        for channel, failed in self._tx_failed_cycle.items():
+            self._tx_fail_streak[channel] = self._tx_fail_streak[channel] + 1 if failed else 0
+            self._tx_failed_cycle[channel] = False
+            if self._tx_fail_streak[channel] >= self.config.feedback_loss_cycles and \
+                    not self.bus_fault[channel]:
+                self.bus_fault[channel] = (f'transmit queue full (ENOBUFS) or send failing on '
+                                           f'{channel} for {self._tx_fail_streak[channel]} cycles')
+
+    def _bus_faults_per_joint(self) -> List[Optional[str]]:
+        return [self.bus_fault[self.bus_of[j]] for j in range(self.n)]
+
+    def _count_fresh(self, fresh: np.ndarray) -> None:
+        self.missed = np.where(fresh, 0, self.missed + 1)
+        self.missed_total += ~fresh
+
+    def _feedback_lost(self, j: int) -> Optional[str]:
+        if self.missed[j] >= self.config.feedback_loss_cycles:
+            return f'no feedback for {int(self.missed[j])} cycles'
+        return None
+
+    # --- reset -----------------------------------------------------------------------------
+    def recover_buses(self) -> List[str]:
+        """Reopen and reconfigure every bus in fault (blocking). Returns what was done."""
+        done = []
+        for channel, fault in list(self.bus_fault.items()):
+            if not fault:
+                continue
+            self.workers[channel].close()
+            self.workers[channel] = self._open_worker(channel)
+            self.bring_up_bus(channel)
+            self.bus_fault[channel] = None
+            self._tx_fail_streak[channel] = 0
+            done.append(f'reopened {channel}')
+        return done
+
+    def bring_up(self) -> None:
+        """Bring every bus up (blocking, before the cycle starts)."""
+        for channel in self.config.buses:
+            self.bring_up_bus(channel)
+
+    def bring_up_bus(self, channel: str) -> None:
+        raise NotImplementedError
+
+    def read(self, t_s: float) -> Feedback:
+        raise NotImplementedError
+
+    def write(self, t_s: float, modes: Sequence[JointMode], targets: JointTargets) -> None:
+        raise NotImplementedError
+
+    def request_fault_reset(self) -> None:
+        """Ask faulted drives to reset (rising edge etc.); outcome seen in later reads."""
+
+    def healthy(self) -> List[bool]:
+        raise NotImplementedError
+
+    def joint_diagnostics(self, j: int) -> Dict[str, object]:
+        raise NotImplementedError
+
+    def shutdown(self) -> None:
+        """Leave every drive without torque, then close the buses."""
+        for worker in self.workers.values():
+            worker.close()

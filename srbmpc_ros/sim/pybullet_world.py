@@ -1,0 +1,422 @@
+"""PyBullet world: a robot of config/robots/ on a plane, joint torques from the command law,
+AHRS-type IMU, encoders, contact and ground-truth read-outs, pushes. No ROS.
+
+Frames and units: world z up, gravity -z; the robot's *body frame* is the description's body
+frame: axes of the URDF base link, origin at the whole-robot CoM at the nominal stance
+(the base link origin shifted by `com_offset_m`, zero for panther). The IMU sits at that
+origin with the body's axes. Quaternions are (x, y, z, w) as in PyBullet and geometry_msgs.
+SI units throughout; joint vectors (12,) in the robot's joint order (LEGS, abad/pitch/knee).
+
+PyBullet reports and resets the base by its *inertial* frame (the base link's CoM and
+principal axes); every pose here is converted to and from the body frame above.
+"""
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+import pybullet
+import pybullet_data
+from scipy.spatial.transform import Rotation
+
+from ..core.joint_command import JointCommand, command_torque
+from ..core.leg_kinematics import (NUM_JOINTS, LegKinematics, joint_table,
+                                   nominal_joint_angles)
+from ..core.legs import LEGS, NUM_LEGS
+from ..core.robot import RobotModel, load_robot
+from ..core.state_estimator import ImuReading
+from ..errors import ConfigError
+from ..resources import share_dir
+
+PYBULLET_DATA_SCHEME = 'pybullet_data://'
+
+
+@dataclass(frozen=True)
+class ImuNoise:
+    """AHRS-type IMU error model: white noise (1 sigma, per axis, per sample) plus a constant
+    bias. orientation: rotation error applied in the body frame (rad); gyro rad/s;
+    accelerometer m/s^2. Defaults: noise on at typical MEMS AHRS levels, no bias."""
+
+    orientation_noise_rad: float = float(np.deg2rad(0.5))
+    gyro_noise_radps: float = 0.01
+    accel_noise_mps2: float = 0.05
+    orientation_bias_rad: tuple = (0.0, 0.0, 0.0)
+    gyro_bias_radps: tuple = (0.0, 0.0, 0.0)
+    accel_bias_mps2: tuple = (0.0, 0.0, 0.0)
+
+    @staticmethod
+    def perfect() -> 'ImuNoise':
+        """A noise-free, bias-free IMU."""
+        return ImuNoise(0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class JointStateReading:
+    """Encoders and drive torque at t_s. Arrays (12,), joint order: rad, rad/s, N m (the
+    torque the command law applied over the last step, as a drive's current sensor says)."""
+
+    t_s: float
+    q_rad: np.ndarray
+    qd_radps: np.ndarray
+    tau_nm: np.ndarray
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Simulator truth at t_s, for evaluation only. Body frame pose and twist (p_world m,
+    v_world m/s of the body-frame origin, w_body rad/s), and the instantaneous whole-robot
+    CoM (com_world m, v_com_world m/s)."""
+
+    t_s: float
+    p_world: np.ndarray
+    quat_xyzw: np.ndarray
+    R_world_body: np.ndarray
+    v_world: np.ndarray
+    w_body: np.ndarray
+    com_world: np.ndarray
+    v_com_world: np.ndarray
+
+
+@dataclass(frozen=True)
+class FootContacts:
+    """Feet touching the ground (4,) bool, LEGS order, and the total force the ground applies
+    on each foot (4, 3), world frame, N (normal plus friction)."""
+
+    in_contact: np.ndarray
+    force_world_n: np.ndarray
+
+
+@dataclass(frozen=True)
+class CompositeInertia:
+    """Whole robot: mass (kg), CoM (world, m), inertia about the CoM in the body frame."""
+
+    mass_kg: float
+    com_world: np.ndarray
+    inertia_body: np.ndarray
+
+
+@dataclass
+class _Push:
+    force_world_n: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    until_s: float = -1.0
+
+
+def urdf_path(robot: RobotModel) -> Path:
+    """The URDF file of a description's `urdf` key: a path relative to the package share
+    folder, or 'pybullet_data://<path>' for a model shipped with pybullet_data."""
+    value = robot.description.get('urdf')
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f'robot {robot.name!r}: missing the urdf key')
+    if value.startswith(PYBULLET_DATA_SCHEME):
+        path = Path(pybullet_data.getDataPath()) / value[len(PYBULLET_DATA_SCHEME):]
+    else:
+        path = share_dir() / value
+    if not path.is_file():
+        raise ConfigError(f'robot {robot.name!r}: URDF {value!r} not found at {path}')
+    return path
+
+
+def _matrix(quat_xyzw) -> np.ndarray:
+    return np.array(pybullet.getMatrixFromQuaternion(quat_xyzw)).reshape(3, 3)
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    return Rotation.from_matrix(R).as_quat()
+
+
+class PyBulletWorld:
+    """A robot in PyBullet, stepped at dt_s with torques from the joint command law.
+
+    robot: a RobotModel or a robot name / YAML path. slope_rad tilts the ground about the world
+    y axis (uphill towards +x). friction: the foot-ground Coulomb coefficient (PyBullet
+    multiplies the two bodies' coefficients; the feet get 1.0, the plane `friction`).
+    seed fixes the sensor noise; the physics is deterministic by itself.
+    Raises ConfigError for invalid arguments or descriptions.
+    """
+
+    def __init__(self, robot: Union[RobotModel, str], gui: bool = False, dt_s: float = 0.001,
+                 slope_rad: float = 0.0, friction: float = 0.8, seed: int = 0,
+                 imu_noise: ImuNoise = ImuNoise()) -> None:
+        self.robot = robot if isinstance(robot, RobotModel) else load_robot(robot)
+        if not 0.0 < dt_s <= 0.01:
+            raise ConfigError(f'dt_s must be in (0, 0.01] s, got {dt_s}')
+        if not abs(slope_rad) < 0.5:
+            raise ConfigError(f'slope_rad must be within +-0.5 rad, got {slope_rad}')
+        if not friction > 0.0:
+            raise ConfigError(f'friction must be > 0, got {friction}')
+        self.dt_s = float(dt_s)
+        self.kinematics = LegKinematics.from_robot(self.robot)
+        self.joints = joint_table(self.robot)
+        self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
+        self.imu_noise = imu_noise
+        self._seed = int(seed)
+        self._com_offset_link = np.asarray(self.robot.description.get('com_offset_m',
+                                                                      [0.0, 0.0, 0.0]), float)
+        self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        try:
+            self._build(urdf_path(self.robot), slope_rad, friction)
+        except Exception:
+            pybullet.disconnect(self._client)
+            raise
+        self.reset()
+
+    # ---- set-up --------------------------------------------------------------------------
+    def _pb(self, name, *args, **kwargs):
+        return getattr(pybullet, name)(*args, physicsClientId=self._client, **kwargs)
+
+    def _build(self, path: Path, slope_rad: float, friction: float) -> None:
+        self._pb('setGravity', 0.0, 0.0, -self.robot.gravity_mps2)
+        self._pb('setPhysicsEngineParameter', fixedTimeStep=self.dt_s,
+                 deterministicOverlappingPairs=1)
+        plane_orientation = pybullet.getQuaternionFromEuler([0.0, slope_rad, 0.0])
+        self._plane = self._pb('loadURDF', str(Path(pybullet_data.getDataPath()) / 'plane.urdf'),
+                               [0.0, 0.0, 0.0], plane_orientation)
+        self._pb('changeDynamics', self._plane, -1, lateralFriction=friction,
+                 restitution=0.0)
+        self._body = self._pb('loadURDF', str(path), [0.0, 0.0, 1.0],
+                              flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        by_name = {}
+        for index in range(self._pb('getNumJoints', self._body)):
+            info = self._pb('getJointInfo', self._body, index)
+            by_name[info[1].decode()] = index
+            by_name['link:' + info[12].decode()] = index
+        missing = [n for n in self.joints.urdf_names if n not in by_name]
+        if missing:
+            raise ConfigError(f'robot {self.robot.name!r}: URDF {path} has no joints {missing}')
+        self._joint_ids = [by_name[n] for n in self.joints.urdf_names]
+        feet = self.robot.description.get('foot_links')
+        if not isinstance(feet, dict) or set(feet) != set(LEGS):
+            raise ConfigError(f'robot {self.robot.name!r}: foot_links must map {LEGS} to '
+                              f'URDF link names')
+        missing = [feet[leg] for leg in LEGS if 'link:' + str(feet[leg]) not in by_name]
+        if missing:
+            raise ConfigError(f'robot {self.robot.name!r}: URDF {path} has no links {missing}')
+        self._foot_ids = [by_name['link:' + str(feet[leg])] for leg in LEGS]
+        # Joint motors off: PyBullet's default velocity motors would hold the joints.
+        self._pb('setJointMotorControlArray', self._body, self._joint_ids,
+                 pybullet.VELOCITY_CONTROL, forces=[0.0] * NUM_JOINTS)
+        for link in [-1, *range(self._pb('getNumJoints', self._body))]:
+            self._pb('changeDynamics', self._body, link, linearDamping=0.0,
+                     angularDamping=0.0, jointDamping=0.0)
+        for joint, limit in zip(self._joint_ids, self.joints.velocity_limit_radps):
+            self._pb('changeDynamics', self._body, joint, maxJointVelocity=float(limit))
+        for foot in self._foot_ids:
+            self._pb('changeDynamics', self._body, foot, lateralFriction=1.0, restitution=0.0)
+        info = self._pb('getDynamicsInfo', self._body, -1)
+        self._link_to_inertial = (info[3], info[4])  # base inertial frame in the link frame
+
+    def close(self) -> None:
+        """Disconnect from PyBullet (the world is unusable afterwards)."""
+        if self._client is not None and pybullet.isConnected(self._client):
+            pybullet.disconnect(self._client)
+        self._client = None
+
+    def __enter__(self) -> 'PyBulletWorld':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ---- poses ---------------------------------------------------------------------------
+    def stance_joint_angles(self, height_m: Optional[float] = None) -> np.ndarray:
+        """(12,) joint angles putting the feet under the nominal footholds (x, y of
+        nominal_feet_m) with the foot spheres touching the ground at body height height_m
+        (default: nominal), body level. Raises ConfigError if a foot cannot reach."""
+        height = self.robot.nominal_height_m if height_m is None else float(height_m)
+        feet = self.robot.nominal_feet_body.copy()
+        feet[:, 2] = -height + self.foot_radius_m
+        for i, leg in enumerate(LEGS):
+            if not self.kinematics.reachable(i, feet[i]):
+                raise ConfigError(f'leg {leg} cannot stand at body height {height} m')
+        return self.kinematics.inverse_all(feet)
+
+    def reset(self, q_joints_rad: Optional[np.ndarray] = None,
+              p_world: Optional[np.ndarray] = None,
+              quat_xyzw: Optional[np.ndarray] = None,
+              v_world: Optional[np.ndarray] = None,
+              w_body: Optional[np.ndarray] = None) -> None:
+        """Put the robot at a state with zero joint speeds and t = 0; reseeds the noise.
+
+        Defaults: nominal joint angles, body at (0, 0, nominal height), level, at rest.
+        p_world, v_world: body-frame origin (m, m/s); w_body rad/s.
+        """
+        q = nominal_joint_angles(self.robot) if q_joints_rad is None else \
+            np.asarray(q_joints_rad, dtype=float)
+        if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
+            raise ConfigError(f'q_joints_rad must be {NUM_JOINTS} finite angles, got {q}')
+        p = np.array([0.0, 0.0, self.robot.nominal_height_m]) if p_world is None else \
+            np.asarray(p_world, dtype=float)
+        quat = np.array([0.0, 0.0, 0.0, 1.0]) if quat_xyzw is None else \
+            np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
+        v = np.zeros(3) if v_world is None else np.asarray(v_world, dtype=float)
+        w = np.zeros(3) if w_body is None else np.asarray(w_body, dtype=float)
+        R = _matrix(quat)
+        link_position = p - R @ self._com_offset_link
+        inertial_position, inertial_quat = pybullet.multiplyTransforms(
+            link_position, quat, *self._link_to_inertial)
+        w_world = R @ w
+        v_inertial = v + np.cross(w_world, np.asarray(inertial_position) - p)
+        self._pb('resetBasePositionAndOrientation', self._body, inertial_position,
+                 inertial_quat)
+        self._pb('resetBaseVelocity', self._body, v_inertial.tolist(), w_world.tolist())
+        for joint, angle in zip(self._joint_ids, q):
+            self._pb('resetJointState', self._body, joint, float(angle), 0.0)
+        self._t_s = 0.0
+        self._rng = np.random.default_rng(self._seed)
+        self._push = _Push()
+        self._tau_nm = np.zeros(NUM_JOINTS)
+        self._accel_world = np.zeros(3)
+        self._v_previous = v.copy()
+        self._draw_imu_noise()
+
+    def reset_crouched(self, height_fraction: float = 0.5) -> None:
+        """Reset level and at rest with the body at height_fraction x the nominal height,
+        feet on the ground under the nominal footholds (the crouch start)."""
+        height = height_fraction * self.robot.nominal_height_m
+        self.reset(self.stance_joint_angles(height), np.array([0.0, 0.0, height]))
+
+    # ---- stepping ------------------------------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        """Simulated time since the last reset (s)."""
+        return self._t_s
+
+    def step(self, command: JointCommand) -> np.ndarray:
+        """Apply the command law (core.joint_command.command_torque) with the measured joint
+        state, advance dt_s, and return the applied torques (12,) N m."""
+        q, qd = self._joint_positions_velocities()
+        tau = command_torque(command, q, qd, self.joints.command_kp, self.joints.command_kd,
+                             self.joints.torque_limit_nm)
+        if not np.all(np.isfinite(tau)):
+            raise ConfigError(f'joint command gives non-finite torques: {tau.tolist()}')
+        self._pb('setJointMotorControlArray', self._body, self._joint_ids,
+                 pybullet.TORQUE_CONTROL, forces=tau.tolist())
+        if self._t_s < self._push.until_s - 1e-12:
+            p_body = self._body_pose()[0]
+            self._pb('applyExternalForce', self._body, -1, self._push.force_world_n.tolist(),
+                     p_body.tolist(), pybullet.WORLD_FRAME)
+        self._pb('stepSimulation')
+        self._t_s += self.dt_s
+        self._tau_nm = tau
+        v_now = self._body_twist()[0]
+        self._accel_world = (v_now - self._v_previous) / self.dt_s
+        self._v_previous = v_now
+        self._draw_imu_noise()
+        return tau.copy()
+
+    def apply_push(self, force_world_n: np.ndarray, duration_s: float) -> None:
+        """Push the body at its frame origin with a constant world-frame force (N) for
+        duration_s from now (replaces a push in progress)."""
+        force = np.asarray(force_world_n, dtype=float)
+        if force.shape != (3,) or not np.all(np.isfinite(force)) or not duration_s >= 0.0:
+            raise ConfigError(f'push needs a finite (3,) force and a duration >= 0, got '
+                              f'{force_world_n!r}, {duration_s!r}')
+        self._push = _Push(force, self._t_s + float(duration_s))
+
+    # ---- read-outs -----------------------------------------------------------------------
+    def _joint_positions_velocities(self):
+        states = self._pb('getJointStates', self._body, self._joint_ids)
+        return (np.array([s[0] for s in states]), np.array([s[1] for s in states]))
+
+    def _body_pose(self):
+        position, quat = self._pb('getBasePositionAndOrientation', self._body)
+        link_position, link_quat = pybullet.multiplyTransforms(
+            position, quat, *pybullet.invertTransform(*self._link_to_inertial))
+        R = _matrix(link_quat)
+        return np.asarray(link_position) + R @ self._com_offset_link, np.asarray(link_quat), R
+
+    def _body_twist(self):
+        """(v_world of the body-frame origin, w_world)."""
+        inertial_position = np.asarray(self._pb('getBasePositionAndOrientation', self._body)[0])
+        v_inertial, w_world = (np.asarray(x) for x in self._pb('getBaseVelocity', self._body))
+        p_body = self._body_pose()[0]
+        return v_inertial + np.cross(w_world, p_body - inertial_position), w_world
+
+    def joint_state(self) -> JointStateReading:
+        """Encoder positions/velocities and the last applied torques (noise-free)."""
+        q, qd = self._joint_positions_velocities()
+        return JointStateReading(self._t_s, q, qd, self._tau_nm.copy())
+
+    def _draw_imu_noise(self) -> None:
+        # One draw per step, so readings do not depend on how often imu() is called.
+        noise = self.imu_noise
+        self._imu_draw = (self._rng.normal(0.0, 1.0, 3) * noise.orientation_noise_rad,
+                          self._rng.normal(0.0, 1.0, 3) * noise.gyro_noise_radps,
+                          self._rng.normal(0.0, 1.0, 3) * noise.accel_noise_mps2)
+
+    def imu(self) -> ImuReading:
+        """The IMU at the body-frame origin: AHRS orientation (world <- body, with noise and
+        bias), gyro (body frame), accelerometer specific force R^T (a - g) (body frame; reads
+        +g up at rest). The acceleration is the finite difference of the last step."""
+        R = self._body_pose()[2]
+        _v, w_world = self._body_twist()
+        noise = self.imu_noise
+        rotation_error = np.asarray(noise.orientation_bias_rad) + self._imu_draw[0]
+        R_measured = R @ Rotation.from_rotvec(rotation_error).as_matrix()
+        gravity_world = np.array([0.0, 0.0, -self.robot.gravity_mps2])
+        specific_force = R.T @ (self._accel_world - gravity_world)
+        return ImuReading(
+            t_s=self._t_s, quat_xyzw=_quat(R_measured),
+            w_body_radps=R.T @ w_world + np.asarray(noise.gyro_bias_radps) + self._imu_draw[1],
+            specific_force_body_mps2=specific_force + np.asarray(noise.accel_bias_mps2)
+            + self._imu_draw[2])
+
+    def ground_truth(self) -> GroundTruth:
+        """Body pose and twist and the whole-robot CoM, from the simulator state."""
+        p, quat, R = self._body_pose()
+        v, w_world = self._body_twist()
+        masses, positions, velocities = [], [], []
+        dynamics = self._pb('getDynamicsInfo', self._body, -1)
+        position, _ = self._pb('getBasePositionAndOrientation', self._body)
+        masses.append(dynamics[0])
+        positions.append(position)
+        velocities.append(self._pb('getBaseVelocity', self._body)[0])
+        for link in range(self._pb('getNumJoints', self._body)):
+            state = self._pb('getLinkState', self._body, link, computeLinkVelocity=1,
+                             computeForwardKinematics=1)
+            masses.append(self._pb('getDynamicsInfo', self._body, link)[0])
+            positions.append(state[0])
+            velocities.append(state[6])
+        masses = np.asarray(masses)
+        com = masses @ np.asarray(positions) / masses.sum()
+        v_com = masses @ np.asarray(velocities) / masses.sum()
+        return GroundTruth(self._t_s, p, quat, R, v, R.T @ w_world, com, v_com)
+
+    def foot_contacts(self) -> FootContacts:
+        """Which feet touch the ground and the ground's force on each (world frame, N)."""
+        in_contact = np.zeros(NUM_LEGS, dtype=bool)
+        forces = np.zeros((NUM_LEGS, 3))
+        for i, foot in enumerate(self._foot_ids):
+            points = self._pb('getContactPoints', bodyA=self._body, bodyB=self._plane,
+                              linkIndexA=foot)
+            for point in points:
+                # The normal on B (the plane) points towards A (the foot); PyBullet reports
+                # the friction along its directions as acting on B, so A gets the opposite.
+                forces[i] += point[9] * np.asarray(point[7])
+                forces[i] -= point[10] * np.asarray(point[11]) + point[12] * np.asarray(point[13])
+                in_contact[i] = True
+        return FootContacts(in_contact, forces)
+
+    def foot_positions_world(self) -> np.ndarray:
+        """Foot-sphere centres (4, 3) in the world frame (m), from PyBullet's link states."""
+        return np.array([self._pb('getLinkState', self._body, foot,
+                                  computeForwardKinematics=1)[4] for foot in self._foot_ids])
+
+    def composite_inertia(self) -> CompositeInertia:
+        """Mass, CoM and inertia about the CoM (body frame) of the whole robot as PyBullet
+        simulates it (masses and principal inertias PyBullet loaded)."""
+        bodies = []
+        position, quat = self._pb('getBasePositionAndOrientation', self._body)
+        bodies.append((self._pb('getDynamicsInfo', self._body, -1), position, quat))
+        for link in range(self._pb('getNumJoints', self._body)):
+            state = self._pb('getLinkState', self._body, link, computeForwardKinematics=1)
+            bodies.append((self._pb('getDynamicsInfo', self._body, link), state[0], state[1]))
+        mass = sum(info[0] for info, _, _ in bodies)
+        com = sum(info[0] * np.asarray(pos) for info, pos, _ in bodies) / mass
+        inertia = np.zeros((3, 3))
+        for info, pos, quat in bodies:
+            R = _matrix(quat)
+            d = np.asarray(pos) - com
+            inertia += R @ np.diag(info[2]) @ R.T + info[0] * (d @ d * np.eye(3) - np.outer(d, d))
+        R_body = self._body_pose()[2]
+        return CompositeInertia(float(mass), com, R_body.T @ inertia @ R_body)

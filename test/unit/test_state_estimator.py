@@ -1,0 +1,166 @@
+"""State estimator on synthetic, noisy sensor data of a trotting body (no simulator)."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from srbmpc_ros.core.leg_kinematics import LegKinematics, nominal_joint_angles
+from srbmpc_ros.core.robot import load_robot
+from srbmpc_ros.core.so3 import exp, log
+from srbmpc_ros.core.state_estimator import ImuReading, StateEstimator
+from srbmpc_ros.core.swing import SwingTrajectory
+from srbmpc_ros.errors import MessageError
+
+DT_S = 0.001
+GRAVITY = np.array([0.0, 0.0, -9.81])
+# Sensor noise (1 sigma): the sim's default IMU, encoder levels of a QDD drive.
+ORIENTATION_NOISE_RAD = np.deg2rad(0.5)
+GYRO_NOISE_RADPS = 0.01
+ACCEL_NOISE_MPS2 = 0.05
+ENCODER_NOISE_RAD = 2e-4
+ENCODER_VELOCITY_NOISE_RADPS = 0.05
+# Thresholds (the issue's acceptance figures for the closed loop, tighter on clean data).
+VELOCITY_RMS_TOL_MPS = 0.05
+DRIFT_FRACTION = 0.05
+HEIGHT_TOL_M = 0.01
+
+
+class SyntheticTrot:
+    """A body moving forward at speed_mps with bobbing, swaying, rolling and a yaw rate,
+    diagonal leg pairs alternating stance (period_s, duty 0.5), stance feet fixed."""
+
+    def __init__(self, robot, speed_mps=0.3, yaw_rate_radps=0.1, period_s=0.4):
+        self.robot, self.speed, self.yaw_rate, self.period = robot, speed_mps, yaw_rate_radps, \
+            period_s
+        self.height = robot.nominal_height_m
+        self.radius = robot.description['foot_radius_m']
+
+    def p(self, t):
+        return np.array([self.speed * t, 0.01 * np.sin(2 * np.pi * t),
+                         self.height + 0.005 * np.sin(4 * np.pi * t)])
+
+    def a(self, t):
+        return np.array([0.0, -0.01 * (2 * np.pi) ** 2 * np.sin(2 * np.pi * t),
+                         -0.005 * (4 * np.pi) ** 2 * np.sin(4 * np.pi * t)])
+
+    def R(self, t):
+        tilt = exp(np.array([0.03 * np.sin(3 * t), 0.02 * np.sin(2 * t + 1.0), 0.0]))
+        return exp(np.array([0.0, 0.0, self.yaw_rate * t])) @ tilt
+
+    def w_body(self, t):
+        h = 1e-5
+        return log(self.R(t - h).T @ self.R(t + h)) / (2 * h)
+
+    def foothold(self, leg, t_mid):
+        """World foothold of a stance centred at t_mid: the nominal foot under the body."""
+        yaw = exp(np.array([0.0, 0.0, self.yaw_rate * t_mid]))
+        foot = self.p(t_mid) + yaw @ self.robot.nominal_feet_body[leg]
+        foot[2] = self.radius
+        return foot
+
+    def stance(self, leg, t):
+        """(in stance, start of the current half period)."""
+        half = self.period / 2
+        k = np.floor(t / half)
+        pair = 0 if leg in (0, 3) else 1
+        return (int(k) % 2 == pair), k * half
+
+    def foot(self, leg, t):
+        half = self.period / 2
+        in_stance, start = self.stance(leg, t)
+        if in_stance:
+            return self.foothold(leg, start + half / 2)
+        swing = SwingTrajectory(self.foothold(leg, start - half / 2),
+                                self.foothold(leg, start + 3 * half / 2), 0.04, half)
+        return swing.sample((t - start) / half).p_world
+
+
+def run(robot, trot, seconds, estimator, rng, p0_offset=np.zeros(3), v0=None):
+    kinematics = LegKinematics.from_robot(robot)
+    estimator.reset(0.0, p_world=trot.p(0.0) + p0_offset, v_world=v0)
+    q_previous = None
+    errors_v, estimates = [], []
+    for k in range(int(round(seconds / DT_S)) + 1):
+        t = k * DT_S
+        R, p = trot.R(t), trot.p(t)
+        feet_body = np.array([R.T @ (trot.foot(i, t) - p) for i in range(4)])
+        q = kinematics.inverse_all(feet_body)
+        qd = np.zeros(12) if q_previous is None else (q - q_previous) / DT_S
+        q_previous = q
+        R_measured = R @ exp(rng.normal(0.0, ORIENTATION_NOISE_RAD, 3))
+        imu = ImuReading(t, Rotation.from_matrix(R_measured).as_quat(),
+                         trot.w_body(t) + rng.normal(0.0, GYRO_NOISE_RADPS, 3),
+                         R.T @ (trot.a(t) - GRAVITY) + rng.normal(0.0, ACCEL_NOISE_MPS2, 3))
+        contact = np.array([trot.stance(i, t)[0] for i in range(4)])
+        estimate = estimator.update(t, imu, q + rng.normal(0.0, ENCODER_NOISE_RAD, 12),
+                                    qd + rng.normal(0.0, ENCODER_VELOCITY_NOISE_RADPS, 12),
+                                    contact)
+        v_true = (trot.p(t + 1e-6) - trot.p(t - 1e-6)) / 2e-6
+        errors_v.append(estimate.v_world - v_true)
+        estimates.append(estimate)
+    return np.array(errors_v), estimates
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_robot('panther')
+
+
+def test_trot_velocity_and_position_track_the_truth(robot):
+    trot = SyntheticTrot(robot)
+    estimator = StateEstimator.from_robot(robot)
+    seconds = 4.0
+    errors_v, estimates = run(robot, trot, seconds, estimator, np.random.default_rng(0))
+    rms = np.sqrt(np.mean(np.sum(errors_v[200:] ** 2, axis=1)))
+    assert rms < VELOCITY_RMS_TOL_MPS, f'velocity RMS error {rms:.4f} m/s'
+    final = estimates[-1]
+    travelled = trot.speed * seconds
+    drift = np.linalg.norm(final.p_world[:2] - trot.p(seconds)[:2])
+    assert drift < DRIFT_FRACTION * travelled, f'drift {drift:.4f} m over {travelled} m'
+    assert abs(final.p_world[2] - trot.p(seconds)[2]) < HEIGHT_TOL_M
+    assert np.isfinite(final.position_std_m).all() and (final.velocity_std_mps < 0.1).all()
+
+
+def test_converges_from_a_wrong_initial_velocity_and_height(robot):
+    trot = SyntheticTrot(robot)
+    estimator = StateEstimator.from_robot(robot)
+    errors_v, estimates = run(robot, trot, 1.0, estimator, np.random.default_rng(1),
+                              p0_offset=np.array([0.0, 0.0, 0.03]), v0=np.array([-0.3, 0.2, 0.1]))
+    assert np.linalg.norm(errors_v[0]) > 0.3
+    late = errors_v[500:]
+    assert np.sqrt(np.mean(np.sum(late ** 2, axis=1))) < VELOCITY_RMS_TOL_MPS
+    assert abs(estimates[-1].p_world[2] - trot.p(1.0)[2]) < HEIGHT_TOL_M
+
+
+def test_standing_still_drifts_less_than_a_centimetre(robot):
+    trot = SyntheticTrot(robot, speed_mps=0.0, yaw_rate_radps=0.0, period_s=1e9)
+    trot.p = lambda t: np.array([0.0, 0.0, trot.height])
+    trot.a = lambda t: np.zeros(3)
+    trot.R = lambda t: np.eye(3)
+    trot.stance = lambda leg, t: (True, 0.0)
+    trot.foot = lambda leg, t: trot.foothold(leg, 0.0)
+    estimator = StateEstimator.from_robot(robot)
+    _, estimates = run(robot, trot, 3.0, estimator, np.random.default_rng(2))
+    assert np.linalg.norm(estimates[-1].p_world - trot.p(3.0)) < 0.01
+
+
+def test_initial_height_comes_from_the_stance_feet(robot):
+    estimator = StateEstimator.from_robot(robot)
+    q = nominal_joint_angles(robot)
+    imu = ImuReading(0.0, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), -GRAVITY)
+    estimate = estimator.update(0.0, imu, q, np.zeros(12), np.ones(4))
+    assert estimate.p_world == pytest.approx([0.0, 0.0, robot.nominal_height_m], abs=1e-3)
+
+
+@pytest.mark.parametrize('field', ['q', 'contact', 'time'])
+def test_bad_input_raises_message_error(robot, field):
+    estimator = StateEstimator.from_robot(robot)
+    q = nominal_joint_angles(robot)
+    imu = ImuReading(1.0, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), -GRAVITY)
+    estimator.update(1.0, imu, q, np.zeros(12), np.ones(4))
+    with pytest.raises(MessageError):
+        if field == 'q':
+            estimator.update(1.001, imu, np.full(12, np.nan), np.zeros(12), np.ones(4))
+        elif field == 'contact':
+            estimator.update(1.001, imu, q, np.zeros(12), np.ones(3))
+        else:
+            estimator.update(0.5, imu, q, np.zeros(12), np.ones(4))
