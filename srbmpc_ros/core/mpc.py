@@ -35,6 +35,7 @@ class MpcSettings:
     mu: float = 0.6
     fz_max_factor: float = 3.0     # f_n <= factor * m g / (number of stance feet)
     fz_min_n: float = 0.0
+    solver: str = 'osqp'           # 'osqp' (sparse) or a backend added in qp_backends
     osqp: OsqpSettings = field(default_factory=OsqpSettings)
 
     def __post_init__(self):
@@ -98,6 +99,13 @@ class MpcOutput:
         return self.status == STATUS_SOLVED
 
 
+def make_qp_backend(solver, n, horizon, A_mask, B_mask, P_mask, osqp_settings):
+    """The QP workspace for a solver name. Every backend implements `solve_tick`."""
+    if solver == 'osqp':
+        return SparseMpcQp(n, horizon, A_mask, B_mask, P_mask, osqp_settings)
+    raise ConfigError(f"unknown QP solver {solver!r}; available: ['osqp']")
+
+
 def _structural_masks(formulation, robot, dt_s):
     """Nonzero patterns of A and B at a generic operating point (all entries that can be)."""
     rng = np.random.default_rng(0)
@@ -119,7 +127,8 @@ class MpcController:
         P_mask = np.eye(self.n, dtype=bool)
         if settings.formulation == 'eta':
             P_mask[6:9, 6:9] = True
-        self.qp = SparseMpcQp(self.n, settings.horizon, A_mask, B_mask, P_mask, settings.osqp)
+        self.qp = make_qp_backend(settings.solver, self.n, settings.horizon, A_mask, B_mask,
+                                  P_mask, settings.osqp)
         self.set_weights(weights)
         self.reset(0.0)
 
@@ -170,13 +179,11 @@ class MpcController:
         stance_count = np.maximum(contact.sum(axis=1, keepdims=True), 1)
         f_max = np.where(contact, s.fz_max_factor * self.robot.weight_n / stance_count, 0.0)
         f_min = np.where(contact, s.fz_min_n, 0.0)
-        self.qp.set_bounds(c, rows, u_op, f_min, f_max)
         P_blocks, q = self._cost(model, ref, u_op, inputs.state.R_world_body)
-        P_values = self.qp.cost_values(P_blocks, self._input_diag)
-        A_values = self.qp.constraint_values(model.A, model.B, rows)
         linearize_ms = 1e3 * (time.perf_counter() - start)
         try:
-            z, solver_status, iterations = self.qp.solve(P_values, q, A_values)
+            z, solver_status, iterations = self.qp.solve_tick(
+                model.A, model.B, c, P_blocks, q, self._input_diag, rows, u_op, f_min, f_max)
         except SolverError:
             z, solver_status, iterations = None, -99, 0
         solve_ms = 1e3 * (time.perf_counter() - start) - linearize_ms

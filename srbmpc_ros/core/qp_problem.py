@@ -150,6 +150,18 @@ class SparseMpcQp:
         self.upper[N * n:] = upper.ravel()
 
     # -- solve --------------------------------------------------------------------------------
+    def solve_tick(self, A, B, c, P_blocks, q, input_diag, rows_per_foot, u_op, f_min, f_max):
+        """One tick's QP from its parts (the interface every QP backend implements).
+
+        A (n, n), B (n, 12), c (n,): dynamics dx_{k+1} = A dx_k + B du_k + c;
+        P_blocks (N, n, n) and input_diag (N*12,): the Hessian; q: the linear cost;
+        rows_per_foot (4, 6, 3), u_op (12,), f_min / f_max (N, 4): the contact constraints.
+        Returns (z or None, solver status (1 = solved), iterations).
+        """
+        self.set_bounds(c, rows_per_foot, u_op, f_min, f_max)
+        return self.solve(self.cost_values(P_blocks, input_diag), q,
+                          self.constraint_values(A, B, rows_per_foot))
+
     def solve(self, P_values, q, A_values):
         """Solve with the current bounds. Returns (z or None, status_val, iterations)."""
         if self._solver is None:

@@ -1,0 +1,226 @@
+"""PyBullet world: robot models, the command law, standing, pushes, sensors, determinism."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from srbmpc_ros.core.joint_command import JointCommand, command_torque
+from srbmpc_ros.core.leg_kinematics import nominal_joint_angles, stance_torques
+from srbmpc_ros.core.robot import load_robot
+from srbmpc_ros.core.state_estimator import StateEstimator
+from srbmpc_ros.errors import ConfigError
+from srbmpc_ros.sim.pybullet_world import ImuNoise, PyBulletWorld
+
+TABLE_I_MASS_KG = 5.5
+TABLE_I_INERTIA_KGM2 = np.array([0.026, 0.112, 0.075])
+# Table I's inertia is not realizable (I_yy > I_xx + I_zz); the URDF is within this of it.
+TABLE_I_INERTIA_REL_TOL = 0.11
+LEG_MASS_FRACTION_MAX = 0.10
+STAND_HEIGHT_FRACTION_MIN = 0.9
+STAND_TILT_MAX_RAD = np.deg2rad(3.0)
+NOISE_STD_REL_TOL = 0.1     # sample std of 2000 draws is within ~3 % (1 sigma)
+
+
+def hold_command(world, q_target=None, feed_forward=True):
+    """Joint PD to q_target (default nominal) plus, optionally, stance torques carrying the
+    weight equally on four feet."""
+    q = nominal_joint_angles(world.robot) if q_target is None else q_target
+    effort = np.zeros(12)
+    if feed_forward:
+        J = world.kinematics.jacobians(q)
+        f_world = np.tile([0.0, 0.0, world.robot.weight_n / 4.0], (4, 1))
+        effort = stance_torques(J, np.eye(3), f_world).reshape(12)
+    return JointCommand(effort, q, np.zeros(12))
+
+
+def tilt_rad(R):
+    return float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+
+
+@pytest.fixture(scope='module')
+def panther():
+    with PyBulletWorld('panther', seed=0) as world:
+        yield world
+
+
+def test_panther_mass_and_inertia_are_close_to_table_i(panther):
+    panther.reset()
+    whole = panther.composite_inertia()
+    assert whole.mass_kg == pytest.approx(TABLE_I_MASS_KG, abs=1e-9)
+    np.testing.assert_allclose(whole.com_world, panther.ground_truth().p_world, atol=1e-4)
+    np.testing.assert_allclose(np.diag(whole.inertia_body), TABLE_I_INERTIA_KGM2,
+                               rtol=TABLE_I_INERTIA_REL_TOL)
+    np.testing.assert_allclose(np.diag(whole.inertia_body),
+                               panther.robot.description['urdf_inertia_kgm2'], rtol=1e-3)
+    off_diagonal = whole.inertia_body - np.diag(np.diag(whole.inertia_body))
+    assert np.abs(off_diagonal).max() < 1e-4
+
+
+def test_panther_legs_weigh_under_ten_percent(panther):
+    import pybullet
+    links = range(pybullet.getNumJoints(panther._body, physicsClientId=panther._client))
+    legs = sum(pybullet.getDynamicsInfo(panther._body, link, physicsClientId=panther._client)[0]
+               for link in links)
+    assert legs / TABLE_I_MASS_KG < LEG_MASS_FRACTION_MAX
+
+
+def test_mini_cheetah_description_matches_what_pybullet_simulates():
+    robot = load_robot('mini_cheetah')
+    with PyBulletWorld(robot) as world:
+        whole = world.composite_inertia()
+        assert whole.mass_kg == pytest.approx(robot.mass_kg, abs=1e-9)
+        np.testing.assert_allclose(whole.com_world, world.ground_truth().p_world, atol=1e-4)
+        np.testing.assert_allclose(whole.inertia_body, robot.inertia_body, atol=2e-4)
+
+
+@pytest.mark.parametrize('name', ['panther', 'mini_cheetah'])
+def test_joint_pd_stand_holds_the_body_for_two_seconds(name):
+    with PyBulletWorld(name, seed=1) as world:
+        command = hold_command(world)
+        heights = []
+        for _ in range(2000):
+            world.step(command)
+            truth = world.ground_truth()
+            heights.append(truth.p_world[2])
+            assert tilt_rad(truth.R_world_body) < STAND_TILT_MAX_RAD
+        assert min(heights) > STAND_HEIGHT_FRACTION_MIN * world.robot.nominal_height_m
+        contacts = world.foot_contacts()
+        assert contacts.in_contact.all()
+        np.testing.assert_allclose(contacts.force_world_n.sum(axis=0),
+                                   [0.0, 0.0, world.robot.weight_n], atol=0.02 * world.robot.weight_n)
+
+
+def test_without_torque_the_robot_collapses(panther):
+    panther.reset()
+    for _ in range(1000):
+        panther.step(JointCommand(np.zeros(12)))
+    assert panther.ground_truth().p_world[2] < 0.6 * panther.robot.nominal_height_m
+
+
+def test_stance_feed_forward_reduces_the_sag_of_the_pd_stand(panther):
+    sags = []
+    for feed_forward in (False, True):
+        panther.reset()
+        for _ in range(1000):
+            panther.step(hold_command(panther, feed_forward=feed_forward))
+        sags.append(panther.robot.nominal_height_m - panther.ground_truth().p_world[2])
+    assert sags[1] < 0.3 * sags[0]
+
+
+def test_the_command_law_is_applied_and_clamped(panther):
+    panther.reset()
+    joints = panther.joints
+    command = JointCommand(np.linspace(-20.0, 20.0, 12),
+                           nominal_joint_angles(panther.robot) + 0.1, np.full(12, 0.5))
+    state = panther.joint_state()
+    expected = command_torque(command, state.q_rad, state.qd_radps, joints.command_kp,
+                              joints.command_kd, joints.torque_limit_nm)
+    applied = panther.step(command)
+    np.testing.assert_allclose(applied, expected)
+    np.testing.assert_allclose(panther.joint_state().tau_nm, expected)
+    assert np.abs(applied).max() == pytest.approx(joints.torque_limit_nm.max())
+
+
+def test_crouch_start_and_rise(panther):
+    panther.reset_crouched()
+    half = 0.5 * panther.robot.nominal_height_m
+    assert panther.ground_truth().p_world[2] == pytest.approx(half)
+    q_crouch = panther.stance_joint_angles(half)
+    q_stand = nominal_joint_angles(panther.robot)
+    for _ in range(1):
+        panther.step(hold_command(panther, q_crouch))
+    assert panther.foot_contacts().in_contact.all()
+    for k in range(1500):
+        s = min(1.0, k / 1000.0)
+        panther.step(hold_command(panther, (1 - s) * q_crouch + s * q_stand))
+    assert panther.ground_truth().p_world[2] > STAND_HEIGHT_FRACTION_MIN * 2 * half
+
+
+def test_a_lateral_push_moves_the_body(panther):
+    final_y = []
+    for push in (False, True):
+        panther.reset()
+        for k in range(600):
+            if push and k == 100:
+                panther.apply_push([0.0, 20.0, 0.0], 0.1)
+            panther.step(hold_command(panther))
+            if push and k == 200:
+                assert panther.ground_truth().v_world[1] > 0.05
+        final_y.append(panther.ground_truth().p_world[1])
+    assert final_y[1] - final_y[0] > 0.005
+
+
+def test_imu_noise_and_bias_statistics():
+    noise = ImuNoise(gyro_bias_radps=(0.01, -0.02, 0.005), accel_bias_mps2=(0.1, 0.0, -0.1))
+    noisy = PyBulletWorld('panther', seed=3, imu_noise=noise)
+    clean = PyBulletWorld('panther', seed=3, imu_noise=ImuNoise.perfect())
+    try:
+        orientation, gyro, accel = [], [], []
+        for world in (noisy, clean):
+            world.reset()
+        for _ in range(2000):
+            readings = []
+            for world in (noisy, clean):
+                world.step(hold_command(world))
+                readings.append(world.imu())
+            a, b = readings
+            orientation.append(Rotation.from_quat(b.quat_xyzw).inv()
+                               * Rotation.from_quat(a.quat_xyzw))
+            gyro.append(a.w_body_radps - b.w_body_radps)
+            accel.append(a.specific_force_body_mps2 - b.specific_force_body_mps2)
+        rotation_errors = np.array([r.as_rotvec() for r in orientation])
+        for samples, std, bias in ((rotation_errors, noise.orientation_noise_rad, (0, 0, 0)),
+                                   (np.array(gyro), noise.gyro_noise_radps, noise.gyro_bias_radps),
+                                   (np.array(accel), noise.accel_noise_mps2,
+                                    noise.accel_bias_mps2)):
+            np.testing.assert_allclose(samples.std(axis=0), std, rtol=NOISE_STD_REL_TOL)
+            np.testing.assert_allclose(samples.mean(axis=0), bias, atol=4 * std / np.sqrt(2000))
+        # A resting accelerometer reads +g along body z (specific force), the gyro ~0.
+        resting = clean.imu()
+        np.testing.assert_allclose(resting.specific_force_body_mps2, [0.0, 0.0, 9.81], atol=0.05)
+        np.testing.assert_allclose(resting.w_body_radps, 0.0, atol=1e-3)
+    finally:
+        noisy.close()
+        clean.close()
+
+
+def test_same_seed_same_run_other_seed_other_noise():
+    def run(seed):
+        with PyBulletWorld('panther', seed=seed) as world:
+            log = []
+            for k in range(400):
+                if k == 50:
+                    world.apply_push([5.0, 15.0, 0.0], 0.1)
+                world.step(hold_command(world))
+                log.append(np.concatenate([world.ground_truth().p_world,
+                                           world.imu().specific_force_body_mps2]))
+            return np.array(log)
+    first, again, other = run(7), run(7), run(8)
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(first[:, :3], other[:, :3])  # physics has no noise
+    assert not np.array_equal(first[:, 3:], other[:, 3:])
+
+
+def test_estimator_tracks_a_pushed_stand_in_the_sim(panther):
+    panther.reset()
+    estimator = StateEstimator.from_robot(panther.robot)
+    estimator.reset(0.0)
+    errors = []
+    for k in range(1500):
+        if k == 300:
+            panther.apply_push([15.0, 15.0, 0.0], 0.2)
+        panther.step(hold_command(panther))
+        joints = panther.joint_state()
+        estimate = estimator.update(panther.t_s, panther.imu(), joints.q_rad, joints.qd_radps,
+                                    np.ones(4))
+        errors.append(estimate.v_world - panther.ground_truth().v_world)
+    rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
+    assert rms < 0.05
+    truth = panther.ground_truth()
+    assert abs(estimate.p_world[2] - truth.p_world[2]) < 0.01
+
+
+def test_invalid_arguments_raise_config_error():
+    with pytest.raises(ConfigError):
+        PyBulletWorld('panther', dt_s=0.0)
+    with pytest.raises(ConfigError):
+        PyBulletWorld('no_such_robot')
