@@ -50,8 +50,9 @@ def log(R: np.ndarray) -> np.ndarray:
     """
     R = np.asarray(R, dtype=float)
     cos_theta = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    theta = float(np.arccos(cos_theta))
     skew = vee(R)  # = sin(theta) * axis
+    # atan2 keeps full precision near 0 and pi, where arccos loses half the digits
+    theta = float(np.arctan2(np.linalg.norm(skew), cos_theta))
     if theta < _SMALL_ANGLE:
         return skew * (1.0 + theta**2 / 6.0)
     if np.pi - theta > 1e-3:
@@ -123,8 +124,8 @@ def kp_from_qr(Q_R: np.ndarray, warn: bool = True) -> np.ndarray:
         warnings.warn(
             f'K_p = 4 Q_R - tr(Q_R) I from Q_R diagonal {np.diag(Q_R).tolist()} is not positive '
             f'definite (eigenvalues {np.round(eigenvalues, 6).tolist()}): the orientation cost '
-            f'Psi (eq. 20) is indefinite; use balanced Q_R weights (each below the sum of the '
-            f'other two) or the eta formulation', RuntimeWarning, stacklevel=2)
+            f'Psi (eq. 20) is indefinite; use balanced Q_R weights (each more than a third of '
+            f'the sum of the other two) or the eta formulation', RuntimeWarning, stacklevel=2)
     return K_p
 
 

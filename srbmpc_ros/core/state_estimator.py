@@ -34,6 +34,19 @@ def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
 
 
+def stance_trust(stance_phase: float, window: float = 0.2) -> float:
+    """Contact trust in [0, 1] of a planned stance at stance_phase (0 touch-down, 1 lift-off):
+    ramps up over the first `window` of the stance and down over the last, 1 in between,
+    0 outside the stance, so touch-down and lift-off timing errors barely enter the filter
+    (as on MIT Cheetah 3)."""
+    if not 0.0 < window <= 0.5:
+        raise ConfigError(f'stance_trust window must be in (0, 0.5], got {window}')
+    phase = float(stance_phase)
+    if not 0.0 <= phase <= 1.0:
+        return 0.0
+    return float(min(1.0, phase / window, (1.0 - phase) / window))
+
+
 @dataclass(frozen=True)
 class ImuReading:
     """One IMU sample at t_s: AHRS orientation world <- body as a unit quaternion (x, y, z,
@@ -106,7 +119,8 @@ class StateEstimate:
 class StateEstimator:
     """The filter. Call reset(t) once, then update(t, ...) at the sensor rate."""
 
-    def __init__(self, kinematics: LegKinematics, settings: EstimatorSettings = EstimatorSettings(),
+    def __init__(self, kinematics: LegKinematics,
+                 settings: EstimatorSettings = EstimatorSettings(),
                  foot_radius_m: float = 0.0, gravity_mps2: float = 9.81) -> None:
         if not foot_radius_m >= 0.0:
             raise ConfigError(f'foot_radius_m must be >= 0, got {foot_radius_m}')

@@ -235,10 +235,12 @@ class HardwareInterface:
         t = self._clock() if t_s is None else t_s
         with self._lock:
             fb = self._feedback
-            if fb is None or not fb.fresh.all():
+            # fresh within the last 3 cycles: a late cycle right after a stall sees nothing new
+            recent = self.backend.missed < 3
+            if fb is None or not recent.all():
                 stale = list(self.names) if fb is None else \
-                    [n for n, ok in zip(self.names, fb.fresh) if not ok]
-                return False, f'refusing to enable: no fresh feedback from {stale}'
+                    [n for n, ok in zip(self.names, recent) if not ok]
+                return False, f'refusing to enable: no recent feedback from {stale}'
             tilt = self._roll_pitch if t - self._roll_pitch_s <= self.settings.imu_timeout_s \
                 else None
             return self.safety.request_enable(t, fb.q_rad, tilt)

@@ -46,7 +46,7 @@ FRONT, HIND = (0, 1), (2, 3)
 class FlipProblem:
     """Parameters of the flip optimization (SI units, angles in rad)."""
 
-    alpha_rad: float = np.radians(45.0)
+    alpha_rad: float = float(np.radians(45.0))
     x_contact_m: float = 0.15
     dt_s: float = 0.005
     t_front_liftoff_s: float = 0.1
@@ -380,7 +380,7 @@ def metadata(problem: FlipProblem, robot, result: dict, table: np.ndarray, argv)
         'description': 'Back flip with twist off a slope (Ding, Pandala & Park 2019, '
                        'Sec. III-A-3): SRB trajectory optimization, srbmpc_ros.tools.flip_trajopt',
         'robot': robot.name,
-        'alpha_deg': float(np.degrees(problem.alpha_rad)), 'alpha_rad': problem.alpha_rad,
+        'alpha_deg': float(np.degrees(problem.alpha_rad)), 'alpha_rad': float(problem.alpha_rad),
         'mu': problem.mu, 'fn_max_n': problem.fn_max_factor * robot.weight_n,
         'reach_m': problem.reach_m, 'x_contact_m': problem.x_contact_m, 'dt_s': problem.dt_s,
         'geometry': {

@@ -86,7 +86,8 @@ def test_joint_pd_stand_holds_the_body_for_two_seconds(name):
         contacts = world.foot_contacts()
         assert contacts.in_contact.all()
         np.testing.assert_allclose(contacts.force_world_n.sum(axis=0),
-                                   [0.0, 0.0, world.robot.weight_n], atol=0.02 * world.robot.weight_n)
+                                   [0.0, 0.0, world.robot.weight_n],
+                                   atol=0.02 * world.robot.weight_n)
 
 
 def test_without_torque_the_robot_collapses(panther):
@@ -136,17 +137,19 @@ def test_crouch_start_and_rise(panther):
 
 
 def test_a_lateral_push_moves_the_body(panther):
-    final_y = []
+    largest_y = []
     for push in (False, True):
         panther.reset()
-        for k in range(600):
+        ys = []
+        for k in range(400):
             if push and k == 100:
                 panther.apply_push([0.0, 20.0, 0.0], 0.1)
             panther.step(hold_command(panther))
+            ys.append(panther.ground_truth().p_world[1])
             if push and k == 200:
                 assert panther.ground_truth().v_world[1] > 0.05
-        final_y.append(panther.ground_truth().p_world[1])
-    assert final_y[1] - final_y[0] > 0.005
+        largest_y.append(max(ys))
+    assert largest_y[0] < 1e-4 and largest_y[1] > 0.005
 
 
 def test_imu_noise_and_bias_statistics():

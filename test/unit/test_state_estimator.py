@@ -74,9 +74,10 @@ class SyntheticTrot:
         return swing.sample((t - start) / half).p_world
 
 
-def run(robot, trot, seconds, estimator, rng, p0_offset=np.zeros(3), v0=None):
+def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None):
     kinematics = LegKinematics.from_robot(robot)
-    estimator.reset(0.0, p_world=trot.p(0.0) + p0_offset, v_world=v0)
+    offset = np.zeros(3) if p0_offset is None else p0_offset
+    estimator.reset(0.0, p_world=trot.p(0.0) + offset, v_world=v0)
     q_previous = None
     errors_v, estimates = [], []
     for k in range(int(round(seconds / DT_S)) + 1):

@@ -1,0 +1,225 @@
+"""Safety: watchdog damping then disable, drive fault / silent drive -> FAULT with healthy
+joints damping and no auto reset, latched e-stop, limits, bad commands rejected."""
+import math
+
+import numpy as np
+import pytest
+
+from srbmpc_ros.hardware import cia402 as c
+from srbmpc_ros.hardware.safety import (JointMode, RobotState, SafetyInputs, SafetyLimits,
+                                        SafetySupervisor, roll_pitch_from_quaternion)
+from srbmpc_ros.hardware.motor_models import ExternalMotor
+
+from conftest import WAIT_S, wait_until
+
+pytestmark = pytest.mark.hardware
+
+NAMES = ('a', 'b', 'c')
+MOTOR_V = 2.0          # rad/s motor side, given to every emulated motor
+
+
+def supervisor(**kw):
+    limits = SafetyLimits(np.full(3, -1.0), np.full(3, 1.0), np.full(3, 10.0),
+                          command_timeout_s=0.1, damping_hold_s=0.5, enable_timeout_s=0.2, **kw)
+    return SafetySupervisor(NAMES, limits)
+
+
+def inputs(t, faults=(None,) * 3, enabled=True, last=None, q=0.0, qd=0.0, tilt=None):
+    return SafetyInputs(t, np.full(3, q), np.full(3, qd), list(faults),
+                        np.full(3, enabled), last, tilt)
+
+
+def test_supervisor_watchdog_timing_on_injected_time():
+    s = supervisor()
+    assert s.request_enable(0.0, np.zeros(3))[0]
+    assert s.update(inputs(0.01, enabled=True)).state is RobotState.ENABLED
+    assert s.update(inputs(0.05, last=0.05)).modes == (JointMode.COMMAND,) * 3
+    assert s.update(inputs(0.15, last=0.05)).state is RobotState.ENABLED     # age 0.10
+    out = s.update(inputs(0.151, last=0.05))
+    assert out.state is RobotState.DAMPING and out.modes == (JointMode.DAMP,) * 3
+    assert s.update(inputs(0.65, last=0.05)).state is RobotState.DAMPING
+    out = s.update(inputs(0.652, last=0.05))
+    assert out.state is RobotState.DISABLED and out.modes == (JointMode.OFF,) * 3
+    assert s.update(inputs(0.7, last=0.69)).state is RobotState.DISABLED     # needs enable
+
+
+def test_supervisor_fault_latches_and_reset_needs_healthy_drives():
+    s = supervisor()
+    s.request_enable(0.0, np.zeros(3))
+    s.update(inputs(0.01, last=0.01))
+    out = s.update(inputs(0.02, faults=(None, 'EMCY 0x2310', None), last=0.02))
+    assert out.state is RobotState.FAULT
+    assert out.modes == (JointMode.DAMP, JointMode.OFF, JointMode.DAMP)
+    assert 'b: EMCY 0x2310' in out.reason
+    assert s.update(inputs(5.0, last=5.0)).state is RobotState.FAULT         # no auto reset
+    assert not s.request_reset(5.0, [True, False, True])[0]
+    assert s.request_reset(5.1, [True, True, True])[0]
+    assert s.state is RobotState.DISABLED
+
+
+def test_supervisor_refuses_enable_outside_limits_and_faults_on_tilt_and_velocity():
+    s = supervisor()
+    ok, why = s.request_enable(0.0, np.array([0.0, 1.5, 0.0]))
+    assert not ok and 'b position 1.500 rad' in why
+    assert s.request_enable(0.0, np.zeros(3))[0]
+    s.update(inputs(0.01))
+    out = s.update(inputs(0.02, tilt=(0.9, 0.0)))
+    assert out.state is RobotState.FAULT and 'tilt' in out.reason
+    s2 = supervisor()
+    s2.request_enable(0.0, np.zeros(3))
+    assert 'velocity' in s2.update(inputs(0.01, qd=20.0)).reason
+    roll, pitch = roll_pitch_from_quaternion(math.sin(0.2), 0.0, 0.0, math.cos(0.2))
+    assert roll == pytest.approx(0.4) and pitch == pytest.approx(0.0)
+
+
+def moving_motors(joint):
+    return ExternalMotor(velocity_radps=MOTOR_V)
+
+
+def velocity_layout(data):
+    data['feedback_layout'] = 'velocity'
+
+
+def damping_torque_ok(r, joint):
+    """Motor torque of tau_joint = -kd qd, qd = s v / N: tau_motor = -kd v / N^2."""
+    want = -joint.damping_kd_nms * MOTOR_V / joint.gear_ratio ** 2
+    # one per mille of rated torque (CiA 402); MIT: kd x v quantum + t quantum + kd quantum x v
+    tolerance = joint.rated_torque_nm / 1000 if r.config.protocol == 'cia402' else 0.04
+    return abs(r.drive(joint.name).commanded_torque_nm - want) <= tolerance
+
+
+def test_watchdog_damps_within_timeout_then_disables_after_hold(rig):
+    r = rig('cia402', edit=velocity_layout, motor_factory=moving_motors)
+    r.enable()
+    for _ in range(20):
+        assert r.command(np.full(12, 1.0))[0]
+        wait_until(lambda: False, 0.005)
+    last = r.hw._command_s
+    assert r.hw.state is RobotState.ENABLED
+    assert r.hw.wait_state([RobotState.DAMPING], WAIT_S)
+    entered = r.hw.safety._since_s
+    assert r.hw.settings.command_timeout_s < entered - last <= r.hw.settings.command_timeout_s + 0.1
+    assert wait_until(lambda: all(damping_torque_ok(r, j) for j in r.config.joints))
+    assert all(d.fsa is c.DriveState.OPERATION_ENABLED for d in r.robot.drives.values())
+    assert r.hw.wait_state([RobotState.DISABLED], WAIT_S)
+    assert r.hw.safety._since_s - entered >= r.hw.settings.damping_hold_s
+    assert wait_until(lambda: all(d.fsa is c.DriveState.SWITCH_ON_DISABLED
+                                  for d in r.robot.drives.values()))
+
+
+def assert_fault_isolated(r, bad: str, reason_part: str):
+    assert r.hw.wait_state([RobotState.FAULT], WAIT_S)
+    diag = r.hw.diagnostics()
+    assert diag['state'] == 'fault' and bad in diag['reason'] and reason_part in diag['reason']
+    assert reason_part in diag['joints'][bad]['fault']
+    for joint in r.config.joints:
+        mode = diag['joints'][joint.name]['mode']
+        assert mode == ('off' if joint.name == bad else 'damp'), joint.name
+    healthy = [j for j in r.config.joints if j.name != bad]
+    assert wait_until(lambda: all(damping_torque_ok(r, j) for j in healthy))
+
+
+@pytest.mark.parametrize('protocol', ['cia402', 'mit'])
+def test_silent_drive_faults_robot_healthy_joints_damp_no_auto_reset(rig, protocol):
+    r = rig(protocol, edit=velocity_layout if protocol == 'cia402' else None,
+            motor_factory=moving_motors)
+    r.enable()
+    r.command(np.zeros(12))
+    r.drive('HL_hip_pitch').silent = True
+    assert_fault_isolated(r, 'HL_hip_pitch', 'no feedback')
+    if protocol == 'mit':       # healthy motors damp on the motor: kd = kd_joint / N^2
+        for j in r.config.joints:
+            if j.name != 'HL_hip_pitch':
+                assert r.drive(j.name).command.kd == pytest.approx(
+                    j.damping_kd_nms / j.gear_ratio ** 2, abs=5 / 4095)
+    r.drive('HL_hip_pitch').silent = False
+    wait_until(lambda: False, 0.2)
+    assert r.hw.state is RobotState.FAULT                      # nothing resets by itself
+    assert r.hw.reset()[0]
+    assert wait_until(lambda: r.hw.reset_result is not None)
+    assert r.hw.reset_result[0], r.hw.reset_result
+    assert r.hw.state is RobotState.DISABLED
+    r.enable()
+
+
+def test_emcy_faults_robot_faulted_drive_disabled_reset_only_on_request(rig):
+    r = rig('cia402', edit=velocity_layout, motor_factory=moving_motors)
+    r.enable()
+    r.command(np.zeros(12))
+    bad = r.drive('FR_hip_abad')
+    bad.inject_fault(0x2310)
+    assert_fault_isolated(r, 'FR_hip_abad', 'EMCY 0x2310 (over-current)')
+    assert bad.fsa is c.DriveState.FAULT
+    assert all(d.fsa is c.DriveState.OPERATION_ENABLED
+               for name, d in r.robot.drives.items() if name != 'FR_hip_abad')
+    # cause still present: the reset is refused and the robot stays in FAULT
+    assert r.hw.reset()[0]
+    assert wait_until(lambda: r.hw.reset_result is not None)
+    assert not r.hw.reset_result[0] and 'FR_hip_abad' in r.hw.reset_result[1]
+    bad.clear_fault_cause()
+    wait_until(lambda: False, 0.2)
+    assert r.hw.state is RobotState.FAULT and bad.fsa is c.DriveState.FAULT   # no auto reset
+    assert r.hw.reset()[0]
+    assert wait_until(lambda: r.hw.reset_result is not None)
+    assert r.hw.reset_result[0], r.hw.reset_result
+    assert bad.fsa is c.DriveState.SWITCH_ON_DISABLED     # rising edge of bit 7 was sent
+    r.enable()
+
+
+def test_estop_latches_until_reset(rig):
+    r = rig('cia402', edit=velocity_layout, motor_factory=moving_motors)
+    r.enable()
+    r.hw.set_estop(True)
+    assert r.hw.wait_state([RobotState.ESTOP], WAIT_S)
+    assert wait_until(lambda: all(damping_torque_ok(r, j) for j in r.config.joints))
+    r.hw.set_estop(False)                                  # released: still latched
+    r.command(np.zeros(12))
+    wait_until(lambda: False, 0.1)
+    assert r.hw.state is RobotState.ESTOP and r.hw.safety.estop_latched
+    assert r.hw.enable()[0] is False
+    r.hw.set_estop(True)
+    ok, why = r.hw.reset()
+    assert not ok and 'still pressed' in why
+    r.hw.set_estop(False)
+    assert r.hw.reset()[0]
+    assert wait_until(lambda: r.hw.reset_result is not None) and r.hw.reset_result[0]
+    assert r.hw.state is RobotState.DISABLED
+    r.enable()
+
+
+def test_estop_disable_action_turns_drives_off(rig):
+    r = rig('cia402', estop_action='disable')
+    r.enable()
+    r.hw.set_estop(True)
+    assert wait_until(lambda: all(d.fsa is c.DriveState.SWITCH_ON_DISABLED
+                                  for d in r.robot.drives.values()))
+
+
+def test_bad_commands_rejected_counted_last_safe_command_stays(rig):
+    r = rig('cia402')
+    r.enable()
+    good = np.full(12, 1.0)
+    assert r.command(good)[0]
+    nan, inf = good.copy(), good.copy()
+    nan[3], inf[7] = math.nan, math.inf
+    unknown = list(r.hw.names[:-1]) + ['FL_tail']
+    bad = [r.command(nan), r.command(inf), r.command(good, names=unknown),
+           r.command(good[:11], names=r.hw.names[:11]), r.command(good, position=[0.1] * 5)]
+    assert [ok for ok, _ in bad] == [False] * 5
+    reasons = ' | '.join(why for _, why in bad)
+    for part in ('not finite', 'unknown joint', 'does not name', 'position has 5 entries'):
+        assert part in reasons
+    diag = r.hw.diagnostics()
+    assert diag['commands_rejected'] == 5 and diag['commands_accepted'] == 1
+    assert np.array_equal(r.hw._command.effort_nm, good)
+    drive, joint = r.drive('FL_knee'), r.config.joints[2]
+    assert wait_until(lambda: abs(drive.commanded_torque_nm - 1.0 / joint.gear_ratio) < 1e-3)
+
+
+def test_tilt_from_imu_faults_robot(rig):
+    r = rig('cia402')
+    r.hw.set_orientation(0.0, 0.0)
+    r.enable()
+    r.hw.set_orientation(0.0, 1.0)
+    assert r.hw.wait_state([RobotState.FAULT], WAIT_S)
+    assert 'tilt' in r.hw.safety.reason
