@@ -2,6 +2,10 @@
 # T = stance_s + swing_s. mpc_dt_s and horizon are the MPC's step and horizon for the gait;
 # weights names a preset in config/weights/. foothold_gain k: foothold = hip + k T_stance v_d
 # + sqrt(z0 / g) (v - v_d). Offsets are in LEGS order FL, FR, HL, HR.
+# options.vertical_reference: static (weight split over the stance feet, the default) or
+# impulse (impulse scaling, Park, Wensing & Kim 2017); options.alpha_theta: the bound's pitch
+# profile gain. Gaits with flight phases run at a 0.01 s MPC step: at 0.02 s the
+# linearization, held over the horizon, went stale at the pitch/roll rates they reach.
 gaits:
   stand:
     stance_s: 1.0
@@ -30,34 +34,37 @@ gaits:
     weights: bound
     swing_height_m: 0.08
     foothold_gain: 0.5
-    options: {alpha_theta: 15.0}
+    options: {vertical_reference: impulse, alpha_theta: 15.0}
   pace:
     stance_s: 0.12
     swing_s: 0.12
     offsets: {FL: 0.0, FR: 0.5, HL: 0.0, HR: 0.5}
-    mpc_dt_s: 0.02
-    horizon: 8
+    mpc_dt_s: 0.01
+    horizon: 14
     weights: pace
     swing_height_m: 0.06
     foothold_gain: 0.5
+    options: {vertical_reference: impulse}
   gallop:         # transverse gallop
     stance_s: 0.08
     swing_s: 0.2
     offsets: {FL: 0.6, FR: 0.5, HL: 0.1, HR: 0.0}
-    mpc_dt_s: 0.02
-    horizon: 8
+    mpc_dt_s: 0.01
+    horizon: 14
     weights: gallop
     swing_height_m: 0.08
     foothold_gain: 0.5
+    options: {vertical_reference: impulse}
   pronk:
     stance_s: 0.14
     swing_s: 0.14
     offsets: {FL: 0.0, FR: 0.0, HL: 0.0, HR: 0.0}
-    mpc_dt_s: 0.02
-    horizon: 8
+    mpc_dt_s: 0.01
+    horizon: 10
     weights: pronk
     swing_height_m: 0.06
     foothold_gain: 0.5
+    options: {vertical_reference: impulse}
   crawl:          # one leg at a time: HL, FL, HR, FR
     stance_s: 0.3
     swing_s: 0.1

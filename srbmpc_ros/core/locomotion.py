@@ -16,8 +16,6 @@ from .robot import RobotModel
 from .srb_dynamics import RigidBodyState
 from .weights import MpcWeights
 
-IMPULSE_GAITS = ('bound', 'pronk', 'gallop')
-
 
 @dataclass(frozen=True)
 class GaitMpcOutput:
@@ -32,8 +30,7 @@ class GaitMpcOutput:
 
 def profile_for(gait: Gait, robot: RobotModel) -> GaitProfile:
     """The gait's vertical/pitch profile: impulse scaling for gaits with flight phases."""
-    mode = str(gait.options.get('vertical_reference',
-                                'impulse' if gait.name in IMPULSE_GAITS else 'static'))
+    mode = str(gait.options.get('vertical_reference', 'static'))
     return GaitProfile(gait, robot, mode, float(gait.options.get('alpha_theta', 0.0)),
                        bool(gait.options.get('horizontal_reference', False)))
 
