@@ -65,6 +65,5 @@ setup(
     maintainer_email='dev@srbmpc-ros.invalid',
     description='SO(3) single-rigid-body MPC for quadrupeds (Ding et al. 2019) on ROS 2.',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
 )
