@@ -11,19 +11,20 @@ urdf: pybullet_data://mini_cheetah/mini_cheetah.urdf   # from the pybullet_data 
 com_offset_m: [-0.00309, 0.01337, -0.03165]
 mass_kg: 8.852                     # URDF: body 3.3 + 4 x (0.54 + 0.634 + 0.064 + 0.15)
 # Whole robot about the CoM at the nominal stance, body frame (composite of the URDF's links,
-# as PyBullet loads them; test_pybullet_world checks it).
+# as PyBullet loads them; test_pybullet_world checks it). PyBullet zeroes the thighs'
+# rotational inertia (their URDF tensor breaks the triangle inequality; it warns on load).
 inertia_kgm2: [[0.12217, 0.00039, 0.00250], [0.00039, 0.30044, -0.00313], [0.00250, -0.00313, 0.29486]]
 gravity_mps2: 9.81
 nominal_height_m: 0.26             # chosen: CoM (body-frame origin) height standing; base link ~0.29 m
 # Hip (ab/ad joint) centres from the CoM, body frame: URDF (+-0.19, +-0.049, 0) - com_offset_m.
-hip_positions_m: 
+hip_positions_m:
   FL: [0.19309, 0.03563, 0.03165]
   FR: [0.19309, -0.06237, 0.03165]
   HL: [-0.18691, 0.03563, 0.03165]
   HR: [-0.18691, -0.06237, 0.03165]
 # Standing feet (ground contact points) from the CoM: under the hip-pitch joints
 # (y +-0.111 in the base-link frame), on the ground (z = -nominal_height_m).
-nominal_feet_m: 
+nominal_feet_m:
   FL: [0.19309, 0.09763, -0.26000]
   FR: [0.19309, -0.12437, -0.26000]
   HL: [-0.18691, 0.09763, -0.26000]
@@ -72,4 +73,5 @@ estimator:                         # chosen, as panther's
   foot_position_std_m: 0.005
   foot_velocity_std_mps: 0.05
   foot_height_std_m: 0.01
+  velocity_gate_chi2: 16.0          # 3 dof 99.9 %: drops planned-stance feet that still move
   ground_height_m: 0.0

@@ -71,8 +71,9 @@ leg_controller:
   swing_joint_kp: 5.0              # N m/rad: joint targets of the swing curve (IK)
   swing_joint_kd: 0.2              # N m s/rad
   stance_joint_kd: 0.1             # N m s/rad: damping on stance joints (qd target 0)
-# State estimator (core/state_estimator.py; chosen, tuned on test_state_estimator and the
+# State estimator (core/state_estimator.py; chosen, checked on test_state_estimator and the
 # PyBullet world with the default IMU noise). Densities per sqrt(Hz), stds 1-sigma per axis.
+# Contacts: the plan's booleans, or a ramped trust from core.state_estimator.stance_trust.
 estimator:
   process_accel_density: 0.5        # m s^-2 / sqrt(Hz)
   process_position_density: 0.002   # m / sqrt(Hz)
@@ -81,4 +82,5 @@ estimator:
   foot_position_std_m: 0.005
   foot_velocity_std_mps: 0.05
   foot_height_std_m: 0.01
+  velocity_gate_chi2: 16.0          # 3 dof 99.9 %: drops planned-stance feet that still move
   ground_height_m: 0.0

@@ -143,6 +143,16 @@ class LegKinematics:
         d_theta2 = np.array([dx2, -dz2 * s0, dz2 * c0])
         return np.column_stack([d_theta0, d_theta1, d_theta2]) * geometry.axis_signs
 
+    def shank_angular_velocity(self, leg: int, q_leg: np.ndarray,
+                               qd_leg: np.ndarray) -> np.ndarray:
+        """Angular velocity (3,) of the shank (and the foot sphere fixed to it) relative to
+        the body, in the body frame (rad/s): ab/ad about x, then pitch + knee about the
+        ab/ad-rotated y axis."""
+        geometry, (t0, _t1, _t2) = self._angles(leg, q_leg)
+        rates = geometry.axis_signs * np.asarray(qd_leg, dtype=float)
+        return np.array([rates[0], (rates[1] + rates[2]) * np.cos(t0),
+                         (rates[1] + rates[2]) * np.sin(t0)])
+
     def reachable(self, leg: int, p_foot_body: np.ndarray) -> bool:
         """Whether the IK can place the foot-sphere centre exactly at p_foot_body."""
         return self._solve(leg, p_foot_body)[1]

@@ -4,16 +4,21 @@ on MIT Cheetah 3 (Bledt et al., IROS 2018). No ground truth, no mocap.
 
 KF state x (18,), world frame: [p (3) body-frame origin m, v (3) m/s, feet (4 x 3) m, the
 foot-sphere centres, LEGS order]. Process over dt = t - t_previous:
-    p += v dt + a dt^2 / 2,  v += a dt,  feet constant,  a = R f_imu + g (f_imu the
-    accelerometer's specific force in the body frame, g = (0, 0, -gravity));
+    p += v dt + a dt^2 / 2,  v += a dt,  a = R f_imu + g (f_imu the accelerometer's
+    specific force in the body frame, g = (0, 0, -gravity)); a stance foot's centre moves
+    with its rolling velocity w_shank x (0, 0, foot_radius) (no slip on the sphere), a
+    swing foot's is held;
     Q: velocity q_a^2 dt, position q_p^2 dt, foot q_f^2 dt with q_f blended by contact trust
     between the stance and the (large) swing value, so swing feet move freely.
 Measurements per leg i (r_i = foot_position_i(q), the foot in the body frame):
     feet_i - p = R r_i                      (all legs; swing feet just follow it),
-    v = -R (w x r_i + J_i qd_i)              (stance: the foot does not slide),
+    v = -R (w x r_i + J_i qd_i) + u_i        (stance: the foot rolls, u_i its rolling
+                                             velocity, and does not slide),
     feet_i,z = ground_height + foot_radius   (stance: the foot is on flat ground),
 with the last two weighted by the contact trust c_i in [0, 1] (variance / c_i; c_i = 0
-drops them).
+drops them; see stance_trust for the ramp at touch-down and lift-off) and dropped for a leg
+whose velocity measurement fails a chi-square gate against the prediction (a planned stance
+foot that is still moving: late touch-down, early lift-off, slip).
 """
 from dataclasses import dataclass
 from typing import Optional
@@ -32,6 +37,29 @@ _P, _V = slice(0, 3), slice(3, 6)
 
 def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _measurement_rows() -> tuple:
+    """Rows of H: feet_i - p (12 x 18), v (3 x 18), foot i height (4 rows)."""
+    relative = np.zeros((3 * NUM_LEGS, STATE_DIM))
+    for i in range(NUM_LEGS):
+        relative[3 * i:3 * i + 3, _P] = -np.eye(3)
+        relative[3 * i:3 * i + 3, _foot(i)] = np.eye(3)
+    velocity = np.zeros((3, STATE_DIM))
+    velocity[:, _V] = np.eye(3)
+    height = np.zeros((NUM_LEGS, STATE_DIM))
+    for i in range(NUM_LEGS):
+        height[i, 6 + 3 * i + 2] = 1.0
+    return relative, velocity, height
+
+
+_H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
 
 
 def stance_trust(stance_phase: float, window: float = 0.2) -> float:
@@ -77,6 +105,7 @@ class EstimatorSettings:
     foot_position_std_m: float = 0.005         # kinematics: encoders, link lengths, AHRS
     foot_velocity_std_mps: float = 0.05        # kinematics: encoder velocity, w noise
     foot_height_std_m: float = 0.01            # flat-ground assumption
+    velocity_gate_chi2: float = 16.0           # 3 dof, 99.9 %: reject moving "stance" feet
     ground_height_m: float = 0.0               # world z of the ground under the feet
     initial_position_std_m: float = 0.01
     initial_velocity_std_mps: float = 0.1
@@ -145,6 +174,7 @@ class StateEstimator:
         self._initial_v = np.zeros(3) if v_world is None else np.asarray(v_world, float).copy()
         self._x = np.zeros(STATE_DIM)
         self._P = np.eye(STATE_DIM)
+        self._rolling_world = np.zeros((NUM_LEGS, 3))
         self._initialised = False
 
     def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: np.ndarray) -> None:
@@ -197,7 +227,7 @@ class StateEstimator:
             self._initialise(R, feet_body, trust)
         else:
             self._predict(dt, R @ f_body + self.gravity_world, trust)
-        self._correct(R, w_body, feet_body, self.kinematics.foot_velocities(q, qd), trust)
+        self._correct(R, w_body, feet_body, self._feet_velocity_body(q, qd, w_body, R), trust)
         self._t_s = float(t_s)
         std = np.sqrt(np.diag(self._P))
         return StateEstimate(
@@ -206,6 +236,20 @@ class StateEstimator:
             feet_world=self._x[6:].reshape(NUM_LEGS, 3).copy(), position_std_m=std[_P],
             velocity_std_mps=std[_V])
 
+    def _feet_velocity_body(self, q, qd, w_body, R) -> np.ndarray:
+        """(4, 3) velocity of each foot-sphere centre relative to the body (body frame)
+        minus the velocity it has when rolling without slip on the ground (so a rolling
+        stance foot measures v like a fixed one): J qd - R^T (w_shank x r n_world)."""
+        relative = self.kinematics.foot_velocities(q, qd)
+        lever_body = R.T @ np.array([0.0, 0.0, self.foot_radius_m])
+        for i in range(NUM_LEGS):
+            w_shank = w_body + self.kinematics.shank_angular_velocity(
+                i, q[3 * i:3 * i + 3], qd[3 * i:3 * i + 3])
+            rolling_body = _cross(w_shank, lever_body)
+            relative[i] -= rolling_body
+            self._rolling_world[i] = R @ rolling_body
+        return relative
+
     def _predict(self, dt: float, a_world: np.ndarray, trust: np.ndarray) -> None:
         s = self.settings
         A = np.eye(STATE_DIM)
@@ -213,6 +257,8 @@ class StateEstimator:
         self._x = A @ self._x
         self._x[_P] += 0.5 * dt ** 2 * a_world
         self._x[_V] += dt * a_world
+        # A stance foot's sphere centre rolls with the shank (last update's rate).
+        self._x[6:] += dt * (trust[:, None] * self._rolling_world).reshape(-1)
         foot_var = (trust * s.process_foot_stance_density ** 2
                     + (1.0 - trust) * s.process_foot_swing_density ** 2) * dt
         Q = np.diag(np.concatenate([np.full(3, s.process_position_density ** 2 * dt),
@@ -222,34 +268,35 @@ class StateEstimator:
 
     def _correct(self, R, w_body, feet_body, feet_velocity_body, trust) -> None:
         s = self.settings
-        rows, values, variances = [], [], []
-        for i in range(NUM_LEGS):
-            for axis in range(3):
-                h = np.zeros(STATE_DIM)
-                h[axis] = -1.0
-                h[6 + 3 * i + axis] = 1.0
-                rows.append(h)
-            values.extend(R @ feet_body[i])
-            variances.extend([s.foot_position_std_m ** 2] * 3)
-            if trust[i] <= 0.0:
-                continue
-            velocity = -R @ (np.cross(w_body, feet_body[i]) + feet_velocity_body[i])
-            for axis in range(3):
-                h = np.zeros(STATE_DIM)
-                h[3 + axis] = 1.0
-                rows.append(h)
-            values.extend(velocity)
-            variances.extend([s.foot_velocity_std_mps ** 2 / trust[i]] * 3)
-            h = np.zeros(STATE_DIM)
-            h[6 + 3 * i + 2] = 1.0
-            rows.append(h)
-            values.append(s.ground_height_m + self.foot_radius_m)
-            variances.append(s.foot_height_std_m ** 2 / trust[i])
-        H = np.array(rows)
-        innovation = np.asarray(values) - H @ self._x
+        velocities = [-R @ (_cross(w_body, feet_body[i]) + feet_velocity_body[i])
+                      for i in range(NUM_LEGS)]
+        legs = self._stance_legs_passing_the_gate(velocities, trust)
+        blocks = [_H_RELATIVE] + [_H_VELOCITY] * len(legs) + [_H_HEIGHT[legs]]
+        H = np.vstack(blocks)
+        values = np.concatenate([(feet_body @ R.T).reshape(-1), *[velocities[i] for i in legs],
+                                 np.full(len(legs), s.ground_height_m + self.foot_radius_m)])
+        variances = np.concatenate([
+            np.full(3 * NUM_LEGS, s.foot_position_std_m ** 2),
+            *[np.full(3, s.foot_velocity_std_mps ** 2 / trust[i]) for i in legs],
+            s.foot_height_std_m ** 2 / trust[legs]])
+        innovation = values - H @ self._x
         PHt = self._P @ H.T
         S = H @ PHt + np.diag(variances)
         K = np.linalg.solve(S, PHt.T).T
         self._x = self._x + K @ innovation
         self._P = self._P - K @ PHt.T
         self._P = 0.5 * (self._P + self._P.T)
+
+    def _stance_legs_passing_the_gate(self, velocities, trust) -> list:
+        """Stance legs (trust > 0) whose no-slip velocity measurement is consistent with the
+        prediction (squared Mahalanobis distance below velocity_gate_chi2): a foot that the
+        plan says is down but that still moves (late touch-down, early lift-off, slip) is
+        left out. The gate cannot lock the filter out: while no leg passes, the velocity
+        covariance grows with the process noise and widens it."""
+        s = self.settings
+        candidates = []
+        for i in np.flatnonzero(trust > 0.0):
+            d = velocities[i] - self._x[_V]
+            S = self._P[_V, _V] + np.eye(3) * s.foot_velocity_std_mps ** 2 / trust[i]
+            candidates.append((float(d @ np.linalg.solve(S, d)), int(i)))
+        return [i for distance, i in candidates if distance <= s.velocity_gate_chi2]

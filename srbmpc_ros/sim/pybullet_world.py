@@ -25,7 +25,7 @@ from ..core.leg_kinematics import (NUM_JOINTS, LegKinematics, joint_table,
 from ..core.legs import LEGS, NUM_LEGS
 from ..core.robot import RobotModel, load_robot
 from ..core.state_estimator import ImuReading
-from ..errors import ConfigError
+from ..errors import ConfigError, MessageError
 from ..resources import share_dir
 
 PYBULLET_DATA_SCHEME = 'pybullet_data://'
@@ -153,8 +153,15 @@ class PyBulletWorld:
         self._com_offset_link = np.asarray(self.robot.description.get('com_offset_m',
                                                                       [0.0, 0.0, 0.0]), float)
         self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        if self._client < 0:
+            raise ConfigError(f'cannot connect to PyBullet in {"GUI" if gui else "DIRECT"} '
+                              f'mode (the GUI needs a display)')
         try:
             self._build(urdf_path(self.robot), slope_rad, friction)
+        except pybullet.error as err:
+            pybullet.disconnect(self._client)
+            raise ConfigError(f'robot {self.robot.name!r}: PyBullet cannot load it: {err}') \
+                from err
         except Exception:
             pybullet.disconnect(self._client)
             raise
@@ -168,7 +175,8 @@ class PyBulletWorld:
         self._pb('setGravity', 0.0, 0.0, -self.robot.gravity_mps2)
         self._pb('setPhysicsEngineParameter', fixedTimeStep=self.dt_s,
                  deterministicOverlappingPairs=1)
-        plane_orientation = pybullet.getQuaternionFromEuler([0.0, slope_rad, 0.0])
+        # A rotation of -slope about world y raises the plane towards +x (uphill).
+        plane_orientation = pybullet.getQuaternionFromEuler([0.0, -slope_rad, 0.0])
         self._plane = self._pb('loadURDF', str(Path(pybullet_data.getDataPath()) / 'plane.urdf'),
                                [0.0, 0.0, 0.0], plane_orientation)
         self._pb('changeDynamics', self._plane, -1, lateralFriction=friction,
@@ -283,12 +291,13 @@ class PyBulletWorld:
 
     def step(self, command: JointCommand) -> np.ndarray:
         """Apply the command law (core.joint_command.command_torque) with the measured joint
-        state, advance dt_s, and return the applied torques (12,) N m."""
+        state, advance dt_s, and return the applied torques (12,) N m. Raises MessageError
+        (before stepping) if the command gives non-finite torques."""
         q, qd = self._joint_positions_velocities()
         tau = command_torque(command, q, qd, self.joints.command_kp, self.joints.command_kd,
                              self.joints.torque_limit_nm)
         if not np.all(np.isfinite(tau)):
-            raise ConfigError(f'joint command gives non-finite torques: {tau.tolist()}')
+            raise MessageError(f'joint command gives non-finite torques: {tau.tolist()}')
         self._pb('setJointMotorControlArray', self._body, self._joint_ids,
                  pybullet.TORQUE_CONTROL, forces=tau.tolist())
         if self._t_s < self._push.until_s - 1e-12:

@@ -91,6 +91,30 @@ def test_nominal_angles_put_the_feet_on_the_nominal_footholds(name):
     np.testing.assert_allclose(feet, expected, atol=2e-4)  # angles stored to 1e-4 rad
 
 
+@pytest.mark.parametrize('name', ROBOTS)
+def test_shank_angular_velocity_matches_the_rotation_of_the_shank(name):
+    """Against d/dt of the shank orientation R_x(theta0) R_y(theta1 + theta2)."""
+    from srbmpc_ros.core.so3 import log, rot_x, rot_y
+    robot = load_robot(name)
+    kinematics = LegKinematics.from_robot(robot)
+    rng = np.random.default_rng(9)
+    step_s = 1e-6
+
+    def shank(leg, q_leg):
+        t0, t1, t2 = kinematics.legs[leg].axis_signs * q_leg
+        return rot_x(t0) @ rot_y(t1 + t2)
+
+    for q in random_angles(robot, rng, 10):
+        qd = rng.normal(0.0, 3.0, 12)
+        for leg in range(4):
+            q_leg, qd_leg = q[leg_slice(leg)], qd[leg_slice(leg)]
+            before = shank(leg, q_leg - step_s * qd_leg)
+            after = shank(leg, q_leg + step_s * qd_leg)
+            w_shank_frame = log(before.T @ after) / (2 * step_s)
+            np.testing.assert_allclose(kinematics.shank_angular_velocity(leg, q_leg, qd_leg),
+                                       shank(leg, q_leg) @ w_shank_frame, atol=1e-6)
+
+
 def test_unreachable_target_gives_the_nearest_stretched_leg():
     robot = load_robot('panther')
     kinematics = LegKinematics.from_robot(robot)

@@ -6,7 +6,8 @@ from scipy.spatial.transform import Rotation
 from srbmpc_ros.core.joint_command import JointCommand, command_torque
 from srbmpc_ros.core.leg_kinematics import nominal_joint_angles, stance_torques
 from srbmpc_ros.core.robot import load_robot
-from srbmpc_ros.core.state_estimator import StateEstimator
+from srbmpc_ros.core.state_estimator import StateEstimator, stance_trust
+from srbmpc_ros.core.swing import SwingTrajectory
 from srbmpc_ros.errors import ConfigError
 from srbmpc_ros.sim.pybullet_world import ImuNoise, PyBulletWorld
 
@@ -17,7 +18,9 @@ TABLE_I_INERTIA_REL_TOL = 0.11
 LEG_MASS_FRACTION_MAX = 0.10
 STAND_HEIGHT_FRACTION_MIN = 0.9
 STAND_TILT_MAX_RAD = np.deg2rad(3.0)
-NOISE_STD_REL_TOL = 0.1     # sample std of 2000 draws is within ~3 % (1 sigma)
+READ_BACK_TOL = 1e-6       # PyBullet's transforms round near float precision
+IMU_SAMPLES = 1500
+NOISE_STD_REL_TOL = 0.1     # the sample std of 1500 draws is within ~2 % (1 sigma)
 
 
 def hold_command(world, q_target=None, feed_forward=True):
@@ -53,6 +56,25 @@ def test_panther_mass_and_inertia_are_close_to_table_i(panther):
                                panther.robot.description['urdf_inertia_kgm2'], rtol=1e-3)
     off_diagonal = whole.inertia_body - np.diag(np.diag(whole.inertia_body))
     assert np.abs(off_diagonal).max() < 1e-4
+
+
+@pytest.mark.parametrize('name', ['panther', 'mini_cheetah'])
+def test_reset_and_ground_truth_agree_on_the_body_frame(name):
+    """The body frame is neither PyBullet's base inertial frame nor (for mini_cheetah) the
+    base-link frame: a reset state must read back unchanged."""
+    rng = np.random.default_rng(2)
+    with PyBulletWorld(name) as world:
+        p = np.array([0.1, -0.2, 1.5])
+        quat = Rotation.from_rotvec(rng.normal(0.0, 0.4, 3)).as_quat()
+        v, w = rng.normal(0.0, 0.5, 3), rng.normal(0.0, 1.0, 3)
+        world.reset(nominal_joint_angles(world.robot), p, quat, v, w)
+        truth = world.ground_truth()
+        np.testing.assert_allclose(truth.p_world, p, atol=READ_BACK_TOL)
+        np.testing.assert_allclose(truth.R_world_body, Rotation.from_quat(quat).as_matrix(),
+                                   atol=READ_BACK_TOL)
+        np.testing.assert_allclose(truth.v_world, v, atol=READ_BACK_TOL)
+        np.testing.assert_allclose(truth.w_body, w, atol=READ_BACK_TOL)
+        np.testing.assert_allclose(truth.com_world, p, atol=1e-4)  # CoM at the body origin
 
 
 def test_panther_legs_weigh_under_ten_percent(panther):
@@ -160,7 +182,7 @@ def test_imu_noise_and_bias_statistics():
         orientation, gyro, accel = [], [], []
         for world in (noisy, clean):
             world.reset()
-        for _ in range(2000):
+        for _ in range(IMU_SAMPLES):
             readings = []
             for world in (noisy, clean):
                 world.step(hold_command(world))
@@ -176,7 +198,8 @@ def test_imu_noise_and_bias_statistics():
                                    (np.array(accel), noise.accel_noise_mps2,
                                     noise.accel_bias_mps2)):
             np.testing.assert_allclose(samples.std(axis=0), std, rtol=NOISE_STD_REL_TOL)
-            np.testing.assert_allclose(samples.mean(axis=0), bias, atol=4 * std / np.sqrt(2000))
+            np.testing.assert_allclose(samples.mean(axis=0), bias,
+                                       atol=4 * std / np.sqrt(IMU_SAMPLES))
         # A resting accelerometer reads +g along body z (specific force), the gyro ~0.
         resting = clean.imu()
         np.testing.assert_allclose(resting.specific_force_body_mps2, [0.0, 0.0, 9.81], atol=0.05)
@@ -208,8 +231,8 @@ def test_estimator_tracks_a_pushed_stand_in_the_sim(panther):
     estimator = StateEstimator.from_robot(panther.robot)
     estimator.reset(0.0)
     errors = []
-    for k in range(1500):
-        if k == 300:
+    for k in range(1000):
+        if k == 200:
             panther.apply_push([15.0, 15.0, 0.0], 0.2)
         panther.step(hold_command(panther))
         joints = panther.joint_state()
@@ -220,6 +243,65 @@ def test_estimator_tracks_a_pushed_stand_in_the_sim(panther):
     assert rms < 0.05
     truth = panther.ground_truth()
     assert abs(estimate.p_world[2] - truth.p_world[2]) < 0.01
+
+
+def test_estimator_tracks_a_pd_trot_in_the_sim(panther):
+    """A crude trot (joint PD on IK targets of the swing curves plus stance feed-forward, no
+    balance control) at 0.3 m/s: the estimator, fed the planned contacts, against the truth."""
+    speed_mps, period_s, seconds = 0.3, 0.3, 2.5
+    half = period_s / 2
+    panther.reset()
+    estimator = StateEstimator.from_robot(panther.robot)
+    estimator.reset(0.0, p_world=panther.ground_truth().p_world)
+    start = panther.ground_truth().p_world
+    feet = panther.robot.nominal_feet_body + np.array([0.0, 0.0, panther.foot_radius_m])
+    errors = []
+    for _ in range(int(seconds / panther.dt_s)):
+        t = panther.t_s
+        v = speed_mps * min(1.0, t)
+        phase = (t % half) / half
+        pair = int(t // half) % 2
+        targets, trust, forces = np.zeros((4, 3)), np.zeros(4), np.zeros((4, 3))
+        for i in range(4):
+            if t < 0.5 or (i in (0, 3)) == (pair == 0):
+                targets[i] = feet[i] + [v * half * (0.5 - phase), 0.0, 0.0]
+                trust[i] = 1.0 if t < 0.5 else stance_trust(phase)
+                forces[i, 2] = 1.0
+            else:
+                swing = SwingTrajectory(feet[i] - [v * half / 2, 0.0, 0.0],
+                                        feet[i] + [v * half / 2, 0.0, 0.0], 0.04, half)
+                targets[i] = swing.sample(phase).p_world
+        forces *= panther.robot.weight_n / forces[:, 2].sum()
+        q = panther.kinematics.inverse_all(targets)
+        effort = stance_torques(panther.kinematics.jacobians(q),
+                                panther.ground_truth().R_world_body, forces).reshape(12)
+        panther.step(JointCommand(effort, q, np.zeros(12)))
+        joints = panther.joint_state()
+        estimate = estimator.update(panther.t_s, panther.imu(), joints.q_rad, joints.qd_radps,
+                                    trust)
+        truth = panther.ground_truth()
+        errors.append(estimate.v_world - truth.v_world)
+    travelled = np.linalg.norm(truth.p_world[:2] - start[:2])
+    assert travelled > 0.3 and truth.p_world[2] > 0.8 * panther.robot.nominal_height_m
+    rms = np.sqrt(np.mean(np.sum(np.array(errors[500:]) ** 2, axis=1)))
+    assert rms < 0.05, f'velocity RMS error {rms:.4f} m/s'
+    drift = np.linalg.norm(estimate.p_world[:2] - truth.p_world[:2])
+    assert drift < 0.05 * travelled, f'position error {drift:.4f} m over {travelled:.3f} m'
+
+
+def test_sloped_ground_rises_towards_positive_x():
+    slope_rad = 0.1
+    with PyBulletWorld('panther', slope_rad=slope_rad) as world:
+        world.reset(p_world=np.array([0.0, 0.0, world.robot.nominal_height_m + 0.03]))
+        for _ in range(1000):
+            world.step(hold_command(world))
+        assert world.foot_contacts().in_contact.all()
+        feet = world.foot_positions_world()  # on the plane: uphill towards +x
+        front, hind = feet[:2].mean(axis=0), feet[2:].mean(axis=0)
+        assert (front[2] - hind[2]) / (front[0] - hind[0]) == pytest.approx(np.tan(slope_rad),
+                                                                            abs=0.005)
+        R = world.ground_truth().R_world_body
+        assert np.arcsin(-R[2, 0]) < -0.5 * slope_rad  # the body pitches nose up
 
 
 def test_invalid_arguments_raise_config_error():

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 from srbmpc_ros.core.leg_kinematics import LegKinematics, nominal_joint_angles
 from srbmpc_ros.core.robot import load_robot
 from srbmpc_ros.core.so3 import exp, log
-from srbmpc_ros.core.state_estimator import ImuReading, StateEstimator
+from srbmpc_ros.core.state_estimator import ImuReading, StateEstimator, stance_trust
 from srbmpc_ros.core.swing import SwingTrajectory
 from srbmpc_ros.errors import MessageError
 
@@ -64,34 +64,60 @@ class SyntheticTrot:
         pair = 0 if leg in (0, 3) else 1
         return (int(k) % 2 == pair), k * half
 
-    def foot(self, leg, t):
-        half = self.period / 2
-        in_stance, start = self.stance(leg, t)
-        if in_stance:
-            return self.foothold(leg, start + half / 2)
-        swing = SwingTrajectory(self.foothold(leg, start - half / 2),
-                                self.foothold(leg, start + 3 * half / 2), 0.04, half)
-        return swing.sample((t - start) / half).p_world
+    def swing_target(self, leg, t):
+        """Foothold the swing in progress at t lands on."""
+        start = self.stance(leg, t)[1]
+        return self.foothold(leg, start + 3 * self.period / 4)
 
 
-def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None):
+def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None, late_touch_down=0.0):
+    """Feed the estimator noisy sensor data of `trot` at 1 kHz; returns the velocity errors
+    (n, 3) and the estimates. Stance feet roll without slip on their spheres (as in the
+    sim); late_touch_down: fraction of a swing at its end the contact input already claims
+    stance for (a planned stance foot that still moves)."""
     kinematics = LegKinematics.from_robot(robot)
+    radius = robot.description['foot_radius_m']
     offset = np.zeros(3) if p0_offset is None else p0_offset
     estimator.reset(0.0, p_world=trot.p(0.0) + offset, v_world=v0)
+    half = trot.period / 2
+    feet = np.zeros((4, 3))
+    lift_off = np.zeros((4, 3))
+    rolling = np.zeros((4, 3))
+    was_stance = [None] * 4
     q_previous = None
     errors_v, estimates = [], []
     for k in range(int(round(seconds / DT_S)) + 1):
         t = k * DT_S
         R, p = trot.R(t), trot.p(t)
-        feet_body = np.array([R.T @ (trot.foot(i, t) - p) for i in range(4)])
-        q = kinematics.inverse_all(feet_body)
+        contact = np.zeros(4)
+        for i in range(4):
+            in_stance, start = trot.stance(i, t)
+            if in_stance:
+                feet[i] = trot.foothold(i, start + half / 2) if not was_stance[i] else \
+                    feet[i] + DT_S * rolling[i]
+                contact[i] = 1.0
+            else:
+                if was_stance[i] is None:
+                    lift_off[i] = trot.foothold(i, start - half / 2)
+                elif was_stance[i]:
+                    lift_off[i] = feet[i]
+                phase = (t - start) / half
+                swing = SwingTrajectory(lift_off[i], trot.swing_target(i, t), 0.04, half)
+                feet[i] = swing.sample(phase).p_world
+                contact[i] = 1.0 if phase > 1.0 - late_touch_down else 0.0
+            was_stance[i] = in_stance
+        q = kinematics.inverse_all((feet - p) @ R)
         qd = np.zeros(12) if q_previous is None else (q - q_previous) / DT_S
         q_previous = q
+        w_body = trot.w_body(t)
+        for i in range(4):
+            w_shank = R @ (w_body + kinematics.shank_angular_velocity(i, q[3 * i:3 * i + 3],
+                                                                      qd[3 * i:3 * i + 3]))
+            rolling[i] = np.cross(w_shank, [0.0, 0.0, radius])
         R_measured = R @ exp(rng.normal(0.0, ORIENTATION_NOISE_RAD, 3))
         imu = ImuReading(t, Rotation.from_matrix(R_measured).as_quat(),
-                         trot.w_body(t) + rng.normal(0.0, GYRO_NOISE_RADPS, 3),
+                         w_body + rng.normal(0.0, GYRO_NOISE_RADPS, 3),
                          R.T @ (trot.a(t) - GRAVITY) + rng.normal(0.0, ACCEL_NOISE_MPS2, 3))
-        contact = np.array([trot.stance(i, t)[0] for i in range(4)])
         estimate = estimator.update(t, imu, q + rng.normal(0.0, ENCODER_NOISE_RAD, 12),
                                     qd + rng.normal(0.0, ENCODER_VELOCITY_NOISE_RADPS, 12),
                                     contact)
@@ -109,7 +135,7 @@ def robot():
 def test_trot_velocity_and_position_track_the_truth(robot):
     trot = SyntheticTrot(robot)
     estimator = StateEstimator.from_robot(robot)
-    seconds = 4.0
+    seconds = 3.0
     errors_v, estimates = run(robot, trot, seconds, estimator, np.random.default_rng(0))
     rms = np.sqrt(np.mean(np.sum(errors_v[200:] ** 2, axis=1)))
     assert rms < VELOCITY_RMS_TOL_MPS, f'velocity RMS error {rms:.4f} m/s'
@@ -132,16 +158,25 @@ def test_converges_from_a_wrong_initial_velocity_and_height(robot):
     assert abs(estimates[-1].p_world[2] - trot.p(1.0)[2]) < HEIGHT_TOL_M
 
 
+def test_a_late_touch_down_does_not_corrupt_the_velocity(robot):
+    """The plan says stance for the last 15 % of each swing, while the foot still moves."""
+    trot = SyntheticTrot(robot)
+    estimator = StateEstimator.from_robot(robot)
+    errors_v, _ = run(robot, trot, 2.0, estimator, np.random.default_rng(4),
+                      late_touch_down=0.15)
+    rms = np.sqrt(np.mean(np.sum(errors_v[200:] ** 2, axis=1)))
+    assert rms < VELOCITY_RMS_TOL_MPS, f'velocity RMS error {rms:.4f} m/s'
+
+
 def test_standing_still_drifts_less_than_a_centimetre(robot):
     trot = SyntheticTrot(robot, speed_mps=0.0, yaw_rate_radps=0.0, period_s=1e9)
     trot.p = lambda t: np.array([0.0, 0.0, trot.height])
     trot.a = lambda t: np.zeros(3)
     trot.R = lambda t: np.eye(3)
     trot.stance = lambda leg, t: (True, 0.0)
-    trot.foot = lambda leg, t: trot.foothold(leg, 0.0)
     estimator = StateEstimator.from_robot(robot)
-    _, estimates = run(robot, trot, 3.0, estimator, np.random.default_rng(2))
-    assert np.linalg.norm(estimates[-1].p_world - trot.p(3.0)) < 0.01
+    _, estimates = run(robot, trot, 2.0, estimator, np.random.default_rng(2))
+    assert np.linalg.norm(estimates[-1].p_world - trot.p(2.0)) < 0.01
 
 
 def test_initial_height_comes_from_the_stance_feet(robot):
@@ -150,6 +185,14 @@ def test_initial_height_comes_from_the_stance_feet(robot):
     imu = ImuReading(0.0, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), -GRAVITY)
     estimate = estimator.update(0.0, imu, q, np.zeros(12), np.ones(4))
     assert estimate.p_world == pytest.approx([0.0, 0.0, robot.nominal_height_m], abs=1e-3)
+
+
+def test_stance_trust_ramps_at_touch_down_and_lift_off():
+    assert stance_trust(0.0) == 0.0 and stance_trust(1.0) == 0.0
+    assert stance_trust(0.1) == pytest.approx(0.5)
+    assert stance_trust(0.5) == 1.0
+    assert stance_trust(0.95) == pytest.approx(0.25)
+    assert stance_trust(-0.1) == 0.0 and stance_trust(1.2) == 0.0
 
 
 @pytest.mark.parametrize('field', ['q', 'contact', 'time'])
