@@ -153,6 +153,17 @@ class BusWorker:
             latest, self._latest = self._latest, {}
         return latest
 
+    def wait_latest(self, keys, timeout_s: float) -> bool:
+        """Block until every key has a latest frame not yet taken (lock-step use)."""
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            while not all(key in self._latest for key in keys):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._lock.wait(remaining)
+            return True
+
     def take_events(self) -> List[Received]:
         with self._lock:
             events = list(self._events)

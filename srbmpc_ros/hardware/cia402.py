@@ -49,7 +49,8 @@ class DriveState(enum.Enum):
     UNKNOWN = 'unknown'
 
 
-_STATUS_PATTERNS = ((0x4F, 0x00, DriveState.NOT_READY), (0x4F, 0x40, DriveState.SWITCH_ON_DISABLED),
+_STATUS_PATTERNS = ((0x4F, 0x00, DriveState.NOT_READY),
+                    (0x4F, 0x40, DriveState.SWITCH_ON_DISABLED),
                     (0x6F, 0x21, DriveState.READY_TO_SWITCH_ON),
                     (0x6F, 0x23, DriveState.SWITCHED_ON),
                     (0x6F, 0x27, DriveState.OPERATION_ENABLED),
@@ -271,14 +272,30 @@ def pdo_mapping_plan(node_id: int, layout: str) -> List[SdoWrite]:
     return plan
 
 
+#: Drive-side position limits 0x607D lie this far (rad, joint side) outside the host's soft
+#: limits, so the host's limit check (damping, FAULT) acts first and the drive's is a backstop.
+DRIVE_LIMIT_MARGIN_RAD = 0.05
+
+
+def drive_position_limits_counts(joint: JointConfig) -> Tuple[int, int]:
+    """0x607D:1/2 (min, max position, counts) of the joint limits plus the margin."""
+    ends = [joint.zero_offset_counts + joint.sign * q * joint.counts_per_joint_rad
+            for q in (joint.position_min_rad - DRIVE_LIMIT_MARGIN_RAD,
+                      joint.position_max_rad + DRIVE_LIMIT_MARGIN_RAD)]
+    return int(math.floor(min(ends))), int(math.ceil(max(ends)))
+
+
 def bring_up_plan(config: HardwareConfig, joint: JointConfig, period_s: float) -> List[SdoWrite]:
     """Everything downloaded in pre-operational at every boot, in order (after the checks
-    of 0x1000 / 0x6076 done by the caller): PDO mapping, CST mode, torque limit,
-    interpolation period (= SYNC period), heartbeat producer and master-heartbeat consumer
-    with its abort-connection reaction 0x6007."""
+    of 0x1000 / 0x6076 done by the caller): PDO mapping, CST mode, torque limit, position
+    limits [verify on Elmo], interpolation period (= SYNC period), heartbeat producer and
+    master-heartbeat consumer with its abort-connection reaction 0x6007."""
     period_100us = max(1, round(period_s * 1e4))
+    low_counts, high_counts = drive_position_limits_counts(joint)
     plan = pdo_mapping_plan(joint.node_id, config.feedback_layout)
     plan += [
+        SdoWrite(0x607D, 1, low_counts, 4, signed=True, why='software position limit min'),
+        SdoWrite(0x607D, 2, high_counts, 4, signed=True, why='software position limit max'),
         SdoWrite(0x6060, 0, MODE_CST, 1, signed=True, why='cyclic synchronous torque'),
         SdoWrite(0x6072, 0, min(max_torque_permille(joint), 0xFFFF), 2,
                  why='max torque (per mille)'),

@@ -39,7 +39,7 @@ class Cia402Backend(DriveBackend):
 
     pd_on_drive = False
 
-    def __init__(self, config, open_worker, period_s: float, sdo_timeout_s: float = 0.1):
+    def __init__(self, config, open_worker, period_s: float, sdo_timeout_s: float = 0.5):
         super().__init__(config, open_worker, period_s)
         self._sdo_timeout_s = sdo_timeout_s
         self.machines = [c.HostStateMachine() for _ in range(self.n)]
@@ -84,7 +84,8 @@ class Cia402Backend(DriveBackend):
     @staticmethod
     def _wait_bootup(worker: BusWorker, node_id: int, deadline: float) -> bool:
         while True:
-            data = worker.wait_for(c.HEARTBEAT_BASE + node_id, max(0.0, deadline - time.monotonic()))
+            remaining = max(0.0, deadline - time.monotonic())
+            data = worker.wait_for(c.HEARTBEAT_BASE + node_id, remaining)
             if data is None:
                 return False
             if data == bytes([c.HB_BOOTUP]):
@@ -220,13 +221,17 @@ class Cia402Backend(DriveBackend):
                 self._send(channel, *c.heartbeat_frame(self.config.master_id, c.HB_OPERATIONAL))
         self._end_write()
 
+    def feedback_keys(self, channel: str) -> List[object]:
+        tpdos = c.TPDO_BASE[:1] if self.config.feedback_layout == 'compact' else c.TPDO_BASE[:2]
+        return [base + j.node_id for j in self.config.joints_on(channel) for base in tpdos]
+
     def request_fault_reset(self) -> None:
         for machine in self.machines:
             machine.request_fault_reset()
         self._rebooted = [None] * self.n
 
     def healthy(self) -> List[bool]:
-        return [self.missed[j] == 0 and self.drive_state[j] not in
+        return [self.missed[j] < 3 and self.drive_state[j] not in
                 (c.DriveState.FAULT, c.DriveState.FAULT_REACTION_ACTIVE, c.DriveState.UNKNOWN)
                 and not self.bus_fault[self.bus_of[j]] for j in range(self.n)]
 

@@ -4,11 +4,13 @@ A backend turns one control cycle into frames: `read(t_s)` drains the buses (lat
 and events) into a Feedback; `write(t_s, modes, targets)` sends the cycle's frames. Faults it
 reports are *present conditions or new events* per joint; the safety supervisor latches them.
 """
+import time
 from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from ..errors import HardwareError
 from .bus import CAN_ERR_ACK, CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_RESTARTED, BusWorker
 from .joint_config import HardwareConfig
 from .safety import JointMode
@@ -52,7 +54,14 @@ class DriveBackend:
         self.names = config.joint_names
         self.n = len(self.names)
         self.index = {name: j for j, name in enumerate(self.names)}
-        self.workers: Dict[str, BusWorker] = {ch: open_worker(ch) for ch in config.buses}
+        self.workers: Dict[str, BusWorker] = {}
+        try:
+            for channel in config.buses:
+                self.workers[channel] = open_worker(channel)
+        except HardwareError:
+            for worker in self.workers.values():       # no receive threads left behind
+                worker.close()
+            raise
         self.bus_of = [j.bus for j in config.joints]
         self.q = np.zeros(self.n)
         self.qd = np.zeros(self.n)
@@ -138,6 +147,17 @@ class DriveBackend:
 
     def write(self, t_s: float, modes: Sequence[JointMode], targets: JointTargets) -> None:
         raise NotImplementedError
+
+    def feedback_keys(self, channel: str) -> List[object]:
+        """The latest-value keys one cycle's feedback fills on a bus."""
+        raise NotImplementedError
+
+    def wait_feedback(self, timeout_s: float) -> bool:
+        """Block until this cycle's feedback from every drive has arrived (lock-step)."""
+        deadline = time.monotonic() + timeout_s
+        return all(worker.wait_latest(self.feedback_keys(channel),
+                                      max(0.0, deadline - time.monotonic()))
+                   for channel, worker in self.workers.items())
 
     def request_fault_reset(self) -> None:
         """Ask faulted drives to reset (rising edge etc.); outcome seen in later reads."""

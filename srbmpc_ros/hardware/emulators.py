@@ -6,6 +6,7 @@ Each emulator is a pure frame handler (`handle(arbitration_id, data, t_s)` and
 thread. Motor state is motor side (rad, rad/s, N m) in a motor model from motor_models.
 """
 import math
+import struct
 import threading
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
@@ -30,6 +31,7 @@ _OD_SPEC: Dict[Tuple[int, int], Tuple[int, int, bool]] = {
     (0x6061, 0): (0, 1, True), (0x6064, 0): (0, 4, True), (0x606C, 0): (0, 4, True),
     (0x6071, 0): (0, 2, True), (0x6072, 0): (50000, 2, False), (0x6076, 0): (0, 4, False),
     (0x6077, 0): (0, 2, True), (0x60C2, 1): (10, 1, False), (0x60C2, 2): (-4, 1, True),
+    (0x607D, 0): (2, 1, False), (0x607D, 1): (-2**31, 4, True), (0x607D, 2): (2**31 - 1, 4, True),
     (0x2012, 0): (0, 4, False),   # stands for Elmo's binary interpreter, mapped on PDO2
 }
 for _n in range(4):
@@ -70,6 +72,7 @@ class Cia402DriveEmulator:
         self.fsa = c.DriveState.SWITCH_ON_DISABLED
         self.sync_count = 0
         self._od: Dict[Tuple[int, int], int] = {}
+        self._layout_cache = None
         self._pending_rpdo: Dict[int, bytes] = {}
         self._last_cw = 0
         self._last_master_hb: Optional[float] = None
@@ -81,6 +84,7 @@ class Cia402DriveEmulator:
 
     # --- object dictionary -----------------------------------------------------------------
     def _reset_od(self, communication_only: bool) -> None:
+        self._layout_cache = None
         for key, (default, _size, _signed) in _OD_SPEC.items():
             if not communication_only or 0x1000 <= key[0] < 0x2000:
                 self._od[key] = default
@@ -127,9 +131,8 @@ class Cia402DriveEmulator:
         elif arbitration_id == c.HEARTBEAT_BASE + (self._od[(0x1016, 1)] >> 16 & 0x7F):
             self._last_master_hb, self._hb_lost = t_s, False
         elif self.nmt == 'operational':
-            for number in range(4):
-                cob = self._od[(0x1400 + number, 1)]
-                if not cob & c.PDO_DISABLED and arbitration_id == cob & 0x7FF:
+            for number, (cob, _layout, _keys) in enumerate(self._layouts()['rpdo']):
+                if arbitration_id == cob:
                     self._pending_rpdo[number] = data
         return self._flush()
 
@@ -188,7 +191,28 @@ class Cia402DriveEmulator:
         if key == (0x6060, 0):
             self._od[(0x6061, 0)] = value if value in (c.MODE_CST, 8, 9) else self._od[(0x6061, 0)]
         self._od[key] = value
+        if 0x1400 <= index < 0x1C00:
+            self._layout_cache = None
         return sdo.download_response(index, sub)
+
+    def _layouts(self):
+        """Compiled PDO layouts [(cob-id, struct, object keys)] for enabled RPDOs and sync
+        TPDOs, rebuilt only after a communication-object write or an NMT reset."""
+        if self._layout_cache is None:
+            layouts = {}
+            for kind, comm, mapping in (('rpdo', 0x1400, 0x1600), ('tpdo', 0x1800, 0x1A00)):
+                layouts[kind] = []
+                for number in range(4):
+                    cob = self._od[(comm + number, 1)]
+                    if cob & c.PDO_DISABLED or (kind == 'tpdo' and
+                                                not 1 <= self._od[(comm + number, 2)] <= 240):
+                        continue
+                    keys = [(index, sub) for index, sub, _bits in self._mapped(mapping + number)]
+                    fmt = '<' + ''.join(sdo.STRUCT_FORMATS[(bits // 8, _OD_SPEC[(i, s)][2])][1]
+                                        for i, s, bits in self._mapped(mapping + number))
+                    layouts[kind].append((cob & 0x7FF, struct.Struct(fmt), keys))
+            self._layout_cache = layouts
+        return self._layout_cache
 
     def _mapped(self, mapping_index: int) -> List[Tuple[int, int, int]]:
         entries = []
@@ -199,14 +223,11 @@ class Cia402DriveEmulator:
 
     def _sync(self) -> None:
         self.sync_count += 1
+        layouts = self._layouts()
         for number, data in sorted(self._pending_rpdo.items()):
-            offset = 0
-            for index, sub, bits in self._mapped(0x1600 + number):
-                size = bits // 8
-                _d, _s, signed = _OD_SPEC[(index, sub)]
-                if offset + size <= len(data):
-                    self._od[(index, sub)] = sdo.decode_value(data[offset:], size, signed)
-                offset += size
+            _cob, layout, keys = layouts['rpdo'][number]
+            if len(data) >= layout.size:
+                self._od.update(zip(keys, layout.unpack_from(data), strict=True))
         self._pending_rpdo = {}
         self._apply_controlword(self._od[(0x6040, 0)])
         period_s = self._od[(0x60C2, 1)] * 10.0 ** self._od[(0x60C2, 2)]
@@ -220,15 +241,9 @@ class Cia402DriveEmulator:
                                           self.motor.position_rad * self.counts_per_motor_rad))
         self._od[(0x606C, 0)] = int(round(self.motor.velocity_radps * self.counts_per_motor_rad))
         self._od[(0x6041, 0)] = c.STATUSWORD_OF[self.fsa] | 0x0200   # bit 9: remote
-        for number in range(4):
-            cob = self._od[(0x1800 + number, 1)]
-            if cob & c.PDO_DISABLED or not 1 <= self._od[(0x1800 + number, 2)] <= 240:
-                continue
-            payload = b''
-            for index, sub, bits in self._mapped(0x1A00 + number):
-                _d, _s, signed = _OD_SPEC[(index, sub)]
-                payload += sdo.encode_value(self._od[(index, sub)], bits // 8, signed)
-            self._outbox.append((cob & 0x7FF, payload))
+        od = self._od
+        for cob, layout, keys in layouts['tpdo']:
+            self._outbox.append((cob, layout.pack(*[od[key] for key in keys])))
 
     def _apply_controlword(self, cw: int) -> None:
         s, S = self.fsa, c.DriveState
@@ -260,7 +275,7 @@ class MitMotorEmulator:
     range; replies to every frame with 6 or 7 bytes; goes limp 25 ms after the last command.
     `silent = True` stops it answering."""
 
-    def __init__(self, motor_id: int, motor=None, ranges: MitRanges = MitRanges(),
+    def __init__(self, motor_id: int, motor=None, ranges: MitRanges = mit.DEFAULT_RANGES,
                  master_id: int = 0, reply_bytes: int = 6, dt_s: float = 0.001,
                  substeps: int = 10):
         self.motor_id, self.ranges, self.master_id = motor_id, ranges, master_id
@@ -318,7 +333,7 @@ class MitMotorEmulator:
 class EmulatedBus:
     """Runs the emulators of one bus in one daemon thread (its own python-can Bus)."""
 
-    def __init__(self, bus: can.BusABC, emulators: Sequence, tick_period_s: float = 0.001):
+    def __init__(self, bus: can.BusABC, emulators: Sequence, tick_period_s: float = 0.002):
         self.bus, self.emulators = bus, list(emulators)
         self._tick_period_s = tick_period_s
         self._stop = threading.Event()

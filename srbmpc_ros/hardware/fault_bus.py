@@ -3,6 +3,8 @@
 Faults, all switchable at run time from another thread:
     drop_rx_ids / drop_rx_all: received frames silently lost (a drive "stops answering");
     delay_rx_s: received frames held back this long (late feedback);
+    duplicate_rx: every received frame delivered twice;
+    fail_recv: recv raises CanOperationError (a dead adapter / interface gone down);
     enobufs_sends: the next N sends raise CanOperationError(ENOBUFS) as SocketCAN does when
         the transmit queue is full (-1: every send);
     inject_error_frame(class_bits): the next recv returns an error frame (0x40 bus-off,
@@ -30,6 +32,9 @@ class FaultInjectingBus(can.BusABC):
         self.drop_rx_ids: Set[int] = set()
         self.drop_rx_all = False
         self.delay_rx_s = 0.0
+        self.duplicate_rx = False
+        self.fail_recv = False
+        self.duplicated = 0
         self.enobufs_sends = 0
         self.dropped = self.delayed = self.refused_sends = 0
         self._held: list = []                   # heap of (due_s, seq, msg)
@@ -62,6 +67,9 @@ class FaultInjectingBus(can.BusABC):
         return None
 
     def _recv_internal(self, timeout: Optional[float]) -> Tuple[Optional[can.Message], bool]:
+        if self.fail_recv:
+            raise can.CanOperationError('Error receiving: [Errno 100] Network is down',
+                                        errno.ENETDOWN)
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             msg = self._due()
@@ -79,6 +87,9 @@ class FaultInjectingBus(can.BusABC):
                         heapq.heappush(self._held, (time.monotonic() + self.delay_rx_s,
                                                     next(self._seq), msg))
                         msg = None
+                    elif self.duplicate_rx:
+                        self.duplicated += 1
+                        heapq.heappush(self._held, (0.0, next(self._seq), msg))
                 if msg is not None:
                     return msg, False
             if deadline is not None and time.monotonic() >= deadline:

@@ -11,6 +11,9 @@ interface's clock, s):
        damping: tau = -kd_damp qd;
     4. the backend sends the cycle's frames.
 All joint quantities are joint side in the config's joint order (JOINT_NAMES).
+Lock-step (a simulator owning time and the emulated motors): pass the simulator's clock as
+`clock`, call `cycle(t)` then `wait_feedback()` each step; frame arrival stamps and cycle
+times then share one time base.
 """
 import threading
 import time
@@ -68,8 +71,36 @@ class JointStateSample:
     tau_nm: np.ndarray
 
 
+def command_gains(config: HardwareConfig, robot_joints: Optional[dict] = None
+                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(kp, kd, tau_max) of the command law, shape (n,), in the config's joint order.
+
+    The robot description's `joints.<name>.command_kp / command_kd / torque_limit_nm` (the
+    law's source for every backend, see core.joint_command) win where given; otherwise the
+    hardware YAML's values. tau_max never exceeds the hardware's torque_limit_nm.
+    """
+    robot_joints = robot_joints or {}
+    kp, kd, limit = [], [], []
+    for joint in config.joints:
+        entry = robot_joints.get(joint.name) or {}
+        if not isinstance(entry, dict):
+            raise ConfigError(f'robot description joints.{joint.name} must be a mapping')
+        try:
+            kp.append(float(entry.get('command_kp', joint.command_kp)))
+            kd.append(float(entry.get('command_kd', joint.command_kd)))
+            limit.append(min(float(entry.get('torque_limit_nm', joint.torque_limit_nm)),
+                             joint.torque_limit_nm))
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f'robot description joints.{joint.name}: {err}') from err
+    gains = tuple(np.array(v) for v in (kp, kd, limit))
+    if not all(np.all(np.isfinite(g)) and np.all(g >= 0) for g in gains):
+        raise ConfigError(f'command gains must be finite and >= 0, got {gains}')
+    return gains
+
+
 class HardwareInterface:
     """CAN drives behind one object. `bus_factory(channel) -> can.BusABC` opens a bus.
+    `robot_joints`: the robot description's `joints` section (see command_gains).
 
     Raises ConfigError at construction when the configured layout exceeds max_bus_load at
     rate_hz (message gives the load), HardwareError when a bus cannot be opened. `start()`
@@ -79,30 +110,28 @@ class HardwareInterface:
 
     def __init__(self, config: HardwareConfig, bus_factory: Callable[[str], can.BusABC],
                  settings: InterfaceSettings = InterfaceSettings(),
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic,
+                 robot_joints: Optional[dict] = None):
         self.config, self.settings, self._clock = config, settings, clock
         self.bus_loads = check_bus_load(config, settings.rate_hz, settings.max_bus_load)
         self.names = config.joint_names
         self.n = len(self.names)
         joints = config.joints
-        self.kp = np.array([j.command_kp for j in joints])
-        self.kd = np.array([j.command_kd for j in joints])
+        self.kp, self.kd, self.torque_limit = command_gains(config, robot_joints)
         self.damping_kd = np.array([j.damping_kd_nms for j in joints])
-        self.torque_limit = np.array([j.torque_limit_nm for j in joints])
         self.position_min = np.array([j.position_min_rad for j in joints])
         self.position_max = np.array([j.position_max_rad for j in joints])
         period_s = 1.0 / settings.rate_hz
         if config.protocol == 'cia402':
-            ids = {ch: [j.node_id for j in config.joints_on(ch)] for ch in config.buses}
-            make = (lambda ch: cia402_backend.classifier(ids[ch]))
             backend_class = cia402_backend.Cia402Backend
         else:
-            ids = {ch: [j.node_id for j in config.joints_on(ch)] for ch in config.buses}
-            make = (lambda ch: mit_backend.classifier(config.master_id, ids[ch]))
             backend_class = mit_backend.MitBackend
 
         def open_worker(channel: str) -> BusWorker:
-            return BusWorker(bus_factory(channel), channel, make(channel), clock)
+            ids = [j.node_id for j in config.joints_on(channel)]
+            classify = cia402_backend.classifier(ids) if config.protocol == 'cia402' else \
+                mit_backend.classifier(config.master_id, ids)
+            return BusWorker(bus_factory(channel), channel, classify, clock)
 
         self.backend: DriveBackend = backend_class(config, open_worker, period_s)
         self.safety = SafetySupervisor(self.names, SafetyLimits(
@@ -131,9 +160,11 @@ class HardwareInterface:
     @classmethod
     def open(cls, config: HardwareConfig, interface: str = 'socketcan',
              settings: InterfaceSettings = InterfaceSettings(),
-             clock: Callable[[], float] = time.monotonic) -> 'HardwareInterface':
+             clock: Callable[[], float] = time.monotonic,
+             robot_joints: Optional[dict] = None) -> 'HardwareInterface':
         """Open the config's buses on a python-can interface ('socketcan', 'virtual', ...)."""
-        return cls(config, lambda ch: open_bus(interface, ch, config.bitrate), settings, clock)
+        return cls(config, lambda ch: open_bus(interface, ch, config.bitrate), settings, clock,
+                   robot_joints)
 
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> 'HardwareInterface':
@@ -218,6 +249,16 @@ class HardwareInterface:
             self.commands_accepted += 1
         return True, 'accepted'
 
+    def write(self, command: JointCommand, t_s: Optional[float] = None) -> None:
+        """Make an already validated command (core.joint_command, joint order) the one in
+        force, arriving at t_s (interface clock; default now)."""
+        if command.effort_nm.shape != (self.n,):
+            raise MessageError(f'command has {command.effort_nm.size} efforts, expected {self.n}')
+        with self._lock:
+            self._command = command
+            self._command_s = self._clock() if t_s is None else t_s
+            self.commands_accepted += 1
+
     def set_orientation(self, roll_rad: float, pitch_rad: float,
                         t_s: Optional[float] = None) -> None:
         """Body roll and pitch (rad) from the IMU, for the tilt limit."""
@@ -235,11 +276,11 @@ class HardwareInterface:
         t = self._clock() if t_s is None else t_s
         with self._lock:
             fb = self._feedback
-            # fresh within the last 3 cycles: a late cycle right after a stall sees nothing new
-            recent = self.backend.missed < 3
+            # fresh within the last few cycles: a cycle right after a stall sees nothing new
+            recent = self.backend.missed < max(3, self.config.feedback_loss_cycles // 2)
             if fb is None or not recent.all():
                 stale = list(self.names) if fb is None else \
-                    [n for n, ok in zip(self.names, recent) if not ok]
+                    [n for n, ok in zip(self.names, recent, strict=True) if not ok]
                 return False, f'refusing to enable: no recent feedback from {stale}'
             tilt = self._roll_pitch if t - self._roll_pitch_s <= self.settings.imu_timeout_s \
                 else None
@@ -270,12 +311,21 @@ class HardwareInterface:
             return True, 'reset requested' + (f' ({", ".join(done)})' if done else '')
 
     def _finish_reset(self, t: float) -> None:
+        """Succeed as soon as every drive reports healthy after the reset frames went out
+        (the drives answer a cycle later); fail, naming what is left, at the deadline."""
         if self._reset_deadline is None:
             return
         self._reset_settle = self._reset_settle + 1 if self.backend.reset_settled() else 0
-        if self._reset_settle >= 5 or t >= self._reset_deadline:
+        healthy = self.backend.healthy()
+        if (self._reset_settle >= 2 and all(healthy)) or t >= self._reset_deadline:
             self._reset_deadline = None
-            self.reset_result = self.safety.request_reset(t, self.backend.healthy())
+            self.reset_result = self.safety.request_reset(t, healthy)
+
+    def wait_feedback(self, timeout_s: float = 0.1) -> bool:
+        """Lock-step (e.g. a simulator driving the emulators on sim time): after `cycle(t)`,
+        block until every drive's answer to it has arrived, so the next cycle misses
+        nothing and the emulated motors have applied this cycle's torques."""
+        return self.backend.wait_feedback(timeout_s)
 
     def wait_reset(self, timeout_s: float = 1.0) -> Tuple[bool, str]:
         """Block (wall clock) until the requested reset has an outcome (cycle thread running)."""

@@ -103,7 +103,7 @@ class HardwareConfig:
         if len(channels) != len(self.buses):
             raise ConfigError(f'{self.source}: {len(channels)} channels {list(channels)} given '
                               f'for {len(self.buses)} buses {list(self.buses)}')
-        rename = dict(zip(self.buses, channels))
+        rename = dict(zip(self.buses, channels, strict=True))
         joints = tuple(replace(j, bus=rename[j.bus]) for j in self.joints)
         return replace(self, buses=channels, joints=joints)
 

@@ -32,7 +32,7 @@ class MitBackend(DriveBackend):
 
     pd_on_drive = True
 
-    def __init__(self, config, open_worker, period_s: float, reply_timeout_s: float = 0.05):
+    def __init__(self, config, open_worker, period_s: float, reply_timeout_s: float = 0.5):
         super().__init__(config, open_worker, period_s)
         self._reply_timeout_s = reply_timeout_s
         self.motor_mode = np.zeros(self.n, dtype=bool)
@@ -122,8 +122,11 @@ class MitBackend(DriveBackend):
         return mit.MitCommand(p_des, s * n * targets.qd_des_radps[j] if kd > 0 else 0.0,
                               kp / n ** 2, kd / n ** 2, s * targets.effort_nm[j] / n)
 
+    def feedback_keys(self, channel: str) -> List[object]:
+        return [('reply', j.node_id) for j in self.config.joints_on(channel)]
+
     def healthy(self) -> List[bool]:
-        return [self.missed[j] == 0 and not self.bus_fault[self.bus_of[j]]
+        return [self.missed[j] < 3 and not self.bus_fault[self.bus_of[j]]
                 for j in range(self.n)]
 
     def reset_settled(self) -> bool:

@@ -12,6 +12,8 @@ from typing import Tuple
 from ..errors import MessageError
 from .joint_config import MitRanges
 
+DEFAULT_RANGES = MitRanges()
+
 ENTER_MOTOR_MODE = bytes([0xFF] * 7 + [0xFC])
 EXIT_MOTOR_MODE = bytes([0xFF] * 7 + [0xFD])
 SET_ZERO = bytes([0xFF] * 7 + [0xFE])      # writes flash: not used, keep offsets on the host
@@ -52,7 +54,7 @@ class MitReply:
     torque_nm: float
 
 
-def pack_command(command: MitCommand, ranges: MitRanges = MitRanges()) -> bytes:
+def pack_command(command: MitCommand, ranges: MitRanges = DEFAULT_RANGES) -> bytes:
     """The 8 data bytes of a command, each field clamped to its range before packing."""
     p = float_to_uint(command.p_des_rad, *ranges.p, 16)
     v = float_to_uint(command.v_des_radps, *ranges.v, 12)
@@ -63,7 +65,7 @@ def pack_command(command: MitCommand, ranges: MitRanges = MitRanges()) -> bytes:
                   kd >> 4, ((kd & 0xF) << 4) | (t >> 8), t & 0xFF])
 
 
-def unpack_command(data: bytes, ranges: MitRanges = MitRanges()) -> MitCommand:
+def unpack_command(data: bytes, ranges: MitRanges = DEFAULT_RANGES) -> MitCommand:
     """Decode a command's 8 bytes (the motor's side). Raises MessageError on a bad length."""
     if len(data) != 8:
         raise MessageError(f'MIT command must be 8 bytes, got {len(data)}')
@@ -78,7 +80,7 @@ def unpack_command(data: bytes, ranges: MitRanges = MitRanges()) -> MitCommand:
 
 
 def pack_reply(motor_id: int, position_rad: float, velocity_radps: float, torque_nm: float,
-               ranges: MitRanges = MitRanges(), extra_byte: int = None) -> bytes:
+               ranges: MitRanges = DEFAULT_RANGES, extra_byte: int = None) -> bytes:
     """A motor's reply: 6 bytes, or 7 with `extra_byte` (firmware 2.0: voltage/debug)."""
     p = float_to_uint(position_rad, *ranges.p, 16)
     v = float_to_uint(velocity_radps, *ranges.v, 12)
@@ -88,7 +90,7 @@ def pack_reply(motor_id: int, position_rad: float, velocity_radps: float, torque
     return data if extra_byte is None else data + bytes([extra_byte & 0xFF])
 
 
-def unpack_reply(data: bytes, ranges: MitRanges = MitRanges()) -> MitReply:
+def unpack_reply(data: bytes, ranges: MitRanges = DEFAULT_RANGES) -> MitReply:
     """Decode a 6- or 7-byte reply. Raises MessageError on any other length."""
     if len(data) not in (6, 7):
         raise MessageError(f'MIT reply must be 6 or 7 bytes, got {len(data)}')

@@ -154,7 +154,8 @@ class SafetySupervisor:
             if np.all(inputs.drives_enabled):
                 self._enter(RobotState.ENABLED, t, 'enabled, waiting for commands')
             elif t - self._since_s > self.limits.enable_timeout_s:
-                late = [n for n, ok in zip(self.names, inputs.drives_enabled) if not ok]
+                late = [n for n, ok in zip(self.names, inputs.drives_enabled, strict=True)
+                        if not ok]
                 self._fault(t, f'drives {late} not enabled within '
                                f'{self.limits.enable_timeout_s:g} s')
         last = inputs.last_command_s

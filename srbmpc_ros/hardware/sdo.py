@@ -15,21 +15,21 @@ ABORT = 0x80
 ABORT_TEXT = {0x05040000: 'SDO protocol timed out', 0x06010002: 'object is read only',
               0x06020000: 'object does not exist', 0x06090011: 'sub-index does not exist',
               0x06090030: 'value out of range', 0x08000000: 'general error'}
-_FORMATS = {(1, False): '<B', (1, True): '<b', (2, False): '<H', (2, True): '<h',
+STRUCT_FORMATS = {(1, False): '<B', (1, True): '<b', (2, False): '<H', (2, True): '<h',
             (4, False): '<I', (4, True): '<i'}
 
 
 def encode_value(value: int, size: int, signed: bool = False) -> bytes:
     """`value` as `size` little-endian bytes (size 1, 2 or 4)."""
     try:
-        return struct.pack(_FORMATS[(size, signed)], value)
+        return struct.pack(STRUCT_FORMATS[(size, signed)], value)
     except (KeyError, struct.error) as err:
         raise HardwareError(f'cannot encode {value!r} in {size} bytes '
                             f'({"signed" if signed else "unsigned"})') from err
 
 
 def decode_value(raw: bytes, size: int, signed: bool = False) -> int:
-    return struct.unpack(_FORMATS[(size, signed)], raw[:size])[0]
+    return struct.unpack(STRUCT_FORMATS[(size, signed)], raw[:size])[0]
 
 
 def download_request(index: int, sub: int, raw: bytes) -> bytes:
@@ -102,11 +102,13 @@ class SdoClient:
                                                    encode_value(value, size, signed)),
                                   index, sub)
         if response[0] != 0x60:
-            raise HardwareError(f'{self._label}: unexpected SDO download answer 0x{response[0]:02X}')
+            raise HardwareError(f'{self._label}: unexpected SDO download answer '
+                                f'0x{response[0]:02X}')
 
     def upload(self, index: int, sub: int, size: int, signed: bool = False) -> int:
         """Read an object (expedited). Raises HardwareError / HardwareTimeout."""
         response = self._exchange(upload_request(index, sub), index, sub)
         if response[0] & 0xE3 != 0x43 and response[0] != 0x42:
-            raise HardwareError(f'{self._label}: unexpected SDO upload answer 0x{response[0]:02X}')
+            raise HardwareError(f'{self._label}: unexpected SDO upload answer '
+                                f'0x{response[0]:02X}')
         return decode_value(response[4:8], size, signed)

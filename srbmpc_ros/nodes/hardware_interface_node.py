@@ -15,6 +15,7 @@ from typing import Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
@@ -23,6 +24,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
+from ..core.robot import load_robot
 from ..errors import ConfigError, HardwareError
 from ..hardware.cycle import CycleRunner
 from ..hardware.emulators import EmulatedRobot
@@ -81,7 +83,10 @@ class HardwareInterfaceNode(Node):
             if bounds:
                 descriptor.floating_point_range = [FloatingPointRange(
                     from_value=bounds[0], to_value=bounds[1], step=0.0)]
-            values[name] = self.declare_parameter(name, default, descriptor).value
+            try:
+                values[name] = self.declare_parameter(name, default, descriptor).value
+            except ParameterException as err:      # out of range, wrong type
+                raise ConfigError(f'parameter {name}: {err}') from err
         return values
 
     def _setup(self) -> None:
@@ -105,7 +110,9 @@ class HardwareInterfaceNode(Node):
             if p['interface'] != 'virtual':
                 raise ConfigError("emulate_drives needs interface 'virtual' (in-process bus)")
             self.emulated = EmulatedRobot(config)
-        self.hardware = HardwareInterface.open(config, p['interface'], settings)
+        robot = load_robot(p['robot'])
+        self.hardware = HardwareInterface.open(config, p['interface'], settings,
+                                               robot_joints=robot.description.get('joints'))
         self.hardware.start()
         for channel, load in self.hardware.bus_loads.items():
             self.get_logger().info(f'{channel}: worst-case bus load {100 * load:.1f} % at '
@@ -187,15 +194,23 @@ class HardwareInterfaceNode(Node):
 
     # --- teardown --------------------------------------------------------------------------
     def _teardown(self) -> None:
-        if self.runner is not None:
-            self.runner.stop()
-            self.runner = None
-        if self.hardware is not None:
-            self.hardware.close()
-            self.hardware = None
-        if self.emulated is not None:
-            self.emulated.close()
-            self.emulated = None
+        """Stop the cycle, disable the drives, close the buses (also after a cycle bug,
+        which stop() re-raises once everything is closed)."""
+        runner, self.runner = self.runner, None
+        try:
+            if runner is not None:
+                runner.stop()
+        finally:
+            if self.hardware is not None:
+                self.hardware.close()
+                self.hardware = None
+            if self.emulated is not None:
+                self.emulated.close()
+                self.emulated = None
+
+    def close(self) -> None:
+        """Stop the cycle and release the drives and buses (idempotent; bringup calls it)."""
+        self._teardown()
 
     def destroy_node(self) -> None:
         self._teardown()

@@ -1,18 +1,9 @@
-"""Test bench for the hardware tier: emulated drives on python-can virtual buses.
-
-`rig(protocol, ...)` builds: the shipped panther config (optionally edited), renamed onto
-unique virtual channels; an EmulatedRobot on them; a HardwareInterface whose buses are
-FaultInjectingBus wrappers (kept in `rig.fault[channel]`, the newest per channel); the
-drives brought up and a CycleRunner at `rate_hz` on the wall clock.
-"""
-import time
-import uuid
-from dataclasses import dataclass, field
-from typing import Callable, Dict, List
+"""The `rig` fixture of the hardware tier (helpers in hw_rig.py, imported by name so that
+other folders' conftest modules cannot shadow them)."""
+from typing import Callable, Dict
 
 import can
 import pytest
-import yaml
 
 from srbmpc_ros.hardware.cycle import CycleRunner
 from srbmpc_ros.hardware.emulators import EmulatedRobot
@@ -20,51 +11,8 @@ from srbmpc_ros.hardware.fault_bus import FaultInjectingBus
 from srbmpc_ros.hardware.interface import HardwareInterface, InterfaceSettings
 from srbmpc_ros.hardware.joint_config import hardware_config_from_dict
 from srbmpc_ros.hardware.motor_models import ExternalMotor
-from srbmpc_ros.resources import config_path
 
-#: Wall-clock budget (s) for conditions that take a few cycles; generous for a busy host.
-WAIT_S = 3.0
-
-
-def shipped_config_dict(protocol: str) -> dict:
-    with open(config_path('hardware', f'panther_{protocol}.yaml'), encoding='utf-8') as f:
-        return yaml.safe_load(f)
-
-
-def unique_channels(count: int) -> List[str]:
-    tag = uuid.uuid4().hex[:8]
-    return [f'test-{tag}-{i}' for i in range(count)]
-
-
-def wait_until(predicate: Callable[[], bool], timeout_s: float = WAIT_S) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.005)
-    return predicate()
-
-
-@dataclass
-class Rig:
-    config: object
-    robot: EmulatedRobot
-    hw: HardwareInterface
-    runner: CycleRunner
-    fault: Dict[str, FaultInjectingBus] = field(default_factory=dict)
-
-    def drive(self, name: str):
-        return self.robot.drives[name]
-
-    def command(self, effort, position=(), velocity=(), names=None):
-        return self.hw.submit_command(list(names or self.hw.names), list(position),
-                                      list(velocity), list(effort))
-
-    def enable(self) -> None:
-        assert wait_until(lambda: self.hw.cycles > 3)
-        ok, message = self.hw.enable()
-        assert ok, message
-        assert self.hw.wait_state([self.hw.state.ENABLED], WAIT_S), self.hw.safety.reason
+from hw_rig import Rig, shipped_config_dict, unique_channels
 
 
 @pytest.fixture
@@ -75,6 +23,10 @@ def rig():
              rate_hz: float = 200.0, motor_factory=None, start: bool = True,
              **settings) -> Rig:
         data = shipped_config_dict(protocol)
+        # this host is shared and busy (stalls of 0.1 s seen): loss thresholds with margin
+        data['feedback_loss_cycles'] = 20
+        if protocol == 'cia402':
+            data['heartbeat'].update(drive_consumer_timeout_s=0.5, host_timeout_s=0.6)
         if edit is not None:
             edit(data)
         config = hardware_config_from_dict(data, f'panther_{protocol} (test)')
@@ -86,8 +38,9 @@ def rig():
             wrappers[channel] = FaultInjectingBus(can.Bus(interface='virtual', channel=channel))
             return wrappers[channel]
 
-        settings.setdefault('command_timeout_s', 0.1)
+        settings.setdefault('command_timeout_s', 1.0)   # one command lasts through stalls
         settings.setdefault('damping_hold_s', 0.3)
+        settings.setdefault('enable_timeout_s', 2.0)
         hw = HardwareInterface(config, factory, InterfaceSettings(rate_hz=rate_hz, **settings))
         runner = CycleRunner(hw.cycle, rate_hz)
         made.append((robot, hw, runner))

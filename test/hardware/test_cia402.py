@@ -9,7 +9,7 @@ from srbmpc_ros.hardware import cia402 as c
 from srbmpc_ros.hardware.joint_config import JOINT_NAMES
 from srbmpc_ros.hardware.motor_models import ExternalMotor, SimpleMotor
 
-from conftest import wait_until
+from hw_rig import wait_until
 
 pytestmark = pytest.mark.hardware
 
@@ -62,6 +62,9 @@ def test_twelve_drives_on_four_buses_reach_operation_enabled(rig):
         assert drive.od(0x1401, 1) & c.PDO_DISABLED        # binary interpreter unmapped
         assert drive.od(0x1016, 1) >> 16 == r.config.master_id
         assert drive.od(0x60C2, 1) == 50 and drive.od(0x60C2, 2) == -4   # 5 ms SYNC period
+        low, high = drive.od(0x607D, 1), drive.od(0x607D, 2)          # drive-side backstop
+        q_ends = sorted(c.joint_position(joint, n) for n in (low, high))
+        assert q_ends[0] < joint.position_min_rad < joint.position_max_rad < q_ends[1]
 
 
 def test_feedback_scaling_sign_gear_and_offset_drive_to_host(rig):
@@ -90,7 +93,7 @@ def test_torque_scaling_sign_gear_host_to_drive_and_back(rig):
         tau = min(effort[j], joint.torque_limit_nm)            # HR_knee's 40 N m is clamped
         permille = round(1000 * joint.sign * tau / joint.gear_ratio / joint.rated_torque_nm)
         drive = r.drive(joint.name)
-        assert wait_until(lambda: drive.od(0x6071) == permille), joint.name
+        assert wait_until(lambda d=drive, p=permille: d.od(0x6071) == p), joint.name
         # tau_motor = s tau_joint / N, within one per mille of the rated torque
         assert drive.commanded_torque_nm == pytest.approx(
             joint.sign * tau / joint.gear_ratio, abs=joint.rated_torque_nm / 1000)
@@ -100,20 +103,22 @@ def test_torque_scaling_sign_gear_host_to_drive_and_back(rig):
 
 
 def test_command_law_with_targets_runs_on_the_host(rig):
+    from srbmpc_ros.core.joint_command import JointCommand
     r = rig('cia402', motor_factory=fixed_motors, edit=with_offsets('velocity'))
     r.enable()
     q = r.hw.read().q_rad.copy()
     qd = r.hw.read().qd_radps.copy()
     q_des, qd_des, effort = q + 0.1, np.zeros(12), np.full(12, 0.5)
-    assert r.command(effort, q_des, qd_des)[0]
+    r.hw.write(JointCommand(effort, q_des, qd_des))       # the backend's write(command)
     expected = np.clip(effort + r.hw.kp * (q_des - q) + r.hw.kd * (qd_des - qd),
                        -r.hw.torque_limit, r.hw.torque_limit)
     assert wait_until(lambda: r.hw.diagnostics()['joints']['FL_knee']['mode'] == 'command')
     for j, joint in enumerate(r.config.joints):
         drive = r.drive(joint.name)
         want = joint.sign * expected[j] / joint.gear_ratio
-        assert wait_until(lambda: abs(drive.commanded_torque_nm - want) <=
-                          joint.rated_torque_nm / 1000 + 1e-9), joint.name
+        tolerance = joint.rated_torque_nm / 1000 + 1e-9
+        assert wait_until(lambda d=drive, w=want, e=tolerance:
+                          abs(d.commanded_torque_nm - w) <= e), joint.name
 
 
 def test_compact_layout_differentiates_velocity_on_the_host(rig):
@@ -143,3 +148,40 @@ def test_drive_reacts_to_lost_master_heartbeat(rig):
     r.runner.stop()                       # the host stops: no SYNC, no master heartbeat
     drive = r.drive('FR_knee')
     assert wait_until(lambda: drive.fsa is c.DriveState.FAULT, 2.0)
+
+
+@pytest.mark.parametrize('protocol', ['cia402', 'mit'])
+def test_lock_step_on_injected_time_with_an_external_physics_model(rig, protocol):
+    """What a simulator does: its joints are the motors, time is its own, and every cycle
+    waits for the drives' answers. Joint-side model: J qdd = tau, J = 0.5 kg m^2."""
+    from srbmpc_ros.hardware.emulators import external_motor_for_joint
+    from srbmpc_ros.hardware.safety import RobotState
+    state = {name: [0.0, 0.0] for name in JOINT_NAMES}
+    applied = {name: 0.0 for name in JOINT_NAMES}
+
+    def motor(joint):
+        def on_tau(tau, name=joint.name):
+            applied[name] = tau
+        return external_motor_for_joint(joint, lambda name=joint.name: tuple(state[name]),
+                                        on_tau)
+    r = rig(protocol, motor_factory=motor, start=False, command_timeout_s=1.0)
+    r.hw.start()
+    t, dt = 100.0, 0.002
+    for step in range(400):
+        if step == 5:
+            assert r.hw.enable(t)[0]
+        if step >= 5:
+            r.hw.submit_command(r.hw.names, [], [], [-0.5] * 12, t)
+        r.hw.cycle(t)
+        assert r.hw.wait_feedback(1.0), step
+        for name in JOINT_NAMES:                         # the simulator's physics step
+            state[name][1] += applied[name] / 0.5 * dt
+            state[name][0] += state[name][1] * dt
+        t += dt
+    assert r.hw.state is RobotState.ENABLED, r.hw.safety.reason
+    assert r.hw.backend.missed_total.tolist() == [1] * 12     # only the very first cycle
+    # -0.5 N m on 0.5 kg m^2 for ~0.78 s: q ~ -0.3 rad, the same on both sides of the bus
+    q = r.hw.read().q_rad
+    assert np.allclose(q, [state[n][0] for n in JOINT_NAMES], atol=0.02)
+    assert all(-0.35 < state[n][0] < -0.25 for n in JOINT_NAMES)
+    assert all(abs(applied[n] + 0.5) < 0.02 for n in JOINT_NAMES)

@@ -7,7 +7,7 @@ from srbmpc_ros.hardware import mit_motor as mit
 from srbmpc_ros.hardware.joint_config import JOINT_NAMES, MitRanges
 from srbmpc_ros.hardware.motor_models import ExternalMotor
 
-from conftest import wait_until
+from hw_rig import wait_until
 
 pytestmark = pytest.mark.hardware
 
@@ -91,8 +91,8 @@ def test_twelve_motors_enter_motor_mode_and_commands_round_trip(rig):
         want = mit.MitCommand(OFFSETS[joint.name] + s * n * q_des[j], s * n * qd_des[j],
                               joint.command_kp / n ** 2, joint.command_kd / n ** 2,
                               s * effort[j] / n)
-        assert wait_until(lambda: abs(drive.command.t_ff_nm - want.t_ff_nm) <= T_QUANTUM), \
-            joint.name
+        assert wait_until(lambda d=drive, w=want: abs(d.command.t_ff_nm - w.t_ff_nm) <=
+                          T_QUANTUM), joint.name
         got = drive.command
         assert got.p_des_rad == pytest.approx(want.p_des_rad, abs=P_QUANTUM)
         assert got.v_des_radps == pytest.approx(want.v_des_radps, abs=V_QUANTUM)

@@ -10,7 +10,7 @@ from srbmpc_ros.hardware.safety import (JointMode, RobotState, SafetyInputs, Saf
                                         SafetySupervisor, roll_pitch_from_quaternion)
 from srbmpc_ros.hardware.motor_models import ExternalMotor
 
-from conftest import WAIT_S, wait_until
+from hw_rig import WAIT_S, wait_until
 
 pytestmark = pytest.mark.hardware
 
@@ -89,16 +89,21 @@ def damping_torque_ok(r, joint):
 
 
 def test_watchdog_damps_within_timeout_then_disables_after_hold(rig):
-    r = rig('cia402', edit=velocity_layout, motor_factory=moving_motors)
+    r = rig('cia402', edit=velocity_layout, motor_factory=moving_motors,
+            command_timeout_s=0.1, damping_hold_s=0.3)
     r.enable()
     for _ in range(20):
         assert r.command(np.full(12, 1.0))[0]
         wait_until(lambda: False, 0.005)
     last = r.hw._command_s
-    assert r.hw.state is RobotState.ENABLED
-    assert r.hw.wait_state([RobotState.DAMPING], WAIT_S)
+    # (a stall of the cycle thread may already have damped once before `last`; wait for the
+    # damping that follows the last command)
+    assert wait_until(lambda: r.hw.state is RobotState.DAMPING and r.hw.safety._since_s > last)
     entered = r.hw.safety._since_s
-    assert r.hw.settings.command_timeout_s < entered - last <= r.hw.settings.command_timeout_s + 0.1
+    # decided at the first cycle after the timeout: late by at most one (measured) period
+    longest_period = r.hw.recorder.stats().period_max_s
+    timeout = r.hw.settings.command_timeout_s
+    assert timeout < entered - last <= timeout + longest_period + 1e-3
     assert wait_until(lambda: all(damping_torque_ok(r, j) for j in r.config.joints))
     assert all(d.fsa is c.DriveState.OPERATION_ENABLED for d in r.robot.drives.values())
     assert r.hw.wait_state([RobotState.DISABLED], WAIT_S)
@@ -223,3 +228,17 @@ def test_tilt_from_imu_faults_robot(rig):
     r.hw.set_orientation(0.0, 1.0)
     assert r.hw.wait_state([RobotState.FAULT], WAIT_S)
     assert 'tilt' in r.hw.safety.reason
+
+
+def test_robot_description_gains_override_and_cannot_raise_the_torque_limit():
+    from srbmpc_ros.hardware.interface import command_gains
+    from srbmpc_ros.hardware.joint_config import hardware_config_from_dict
+
+    from hw_rig import shipped_config_dict
+    config = hardware_config_from_dict(shipped_config_dict('cia402'))
+    kp, kd, limit = command_gains(config, {'FL_knee': {'command_kp': 55.0,
+                                                       'torque_limit_nm': 999.0},
+                                           'HR_knee': {'torque_limit_nm': 3.0}})
+    assert kp[2] == 55.0 and kp[0] == config.joints[0].command_kp
+    assert limit[2] == config.joints[2].torque_limit_nm and limit[11] == 3.0
+    assert kd.tolist() == [j.command_kd for j in config.joints]

@@ -1,0 +1,1 @@
+"""Thin rclpy adapters: one node per file, parameter tables, message conversions."""
