@@ -18,9 +18,23 @@ def tree(folder):
 
 
 CONSOLE_SCRIPTS = [
+    # ROS 2 nodes (ros2 run srbmpc_ros <name>)
+    'sim_node = srbmpc_ros.nodes.sim_node:main',
+    'state_estimator_node = srbmpc_ros.nodes.state_estimator_node:main',
+    'gait_scheduler_node = srbmpc_ros.nodes.gait_scheduler_node:main',
+    'mpc_node = srbmpc_ros.nodes.mpc_node:main',
+    'leg_controller_node = srbmpc_ros.nodes.leg_controller_node:main',
+    'hardware_interface_node = srbmpc_ros.nodes.hardware_interface_node:main',
+    'bringup = srbmpc_ros.nodes.bringup:main',
+    # tools
     'srbmpc_srb_sim = srbmpc_ros.tools.srb_sim_cli:main',
     'srbmpc_flip_trajopt = srbmpc_ros.tools.flip_trajopt:main',
+    'srbmpc_demo = srbmpc_ros.tools.demo:main',
+    'srbmpc_paper_report = srbmpc_ros.tools.paper_report:main',
     'srbmpc_bench = srbmpc_ros.tools.bench:main',
+    'srbmpc_bench_hardware = srbmpc_ros.tools.bench_hardware:main',
+    'srbmpc_bench_stack = srbmpc_ros.tools.bench_stack:main',
+    'srbmpc_stack_demo = srbmpc_ros.tools.stack_demo:main',
 ]
 
 setup(
@@ -58,6 +72,7 @@ setup(
             'pytest-timeout>=2.1',
             'daqp>=0.5',
             'casadi>=3.6',
+            'colcon-common-extensions',
         ],
     },
     zip_safe=True,
