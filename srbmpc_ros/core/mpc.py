@@ -33,9 +33,10 @@ class MpcSettings:
     formulation: str = 'vecR'
     vecr_variant: str = 'exact'
     mu: float = 0.6
-    fz_max_factor: float = 3.0     # f_n <= factor * m g / (number of stance feet)
+    fz_max_factor: float = 3.0     # f_n <= factor * m g / (number of stance feet) ...
+    fz_max_n: Optional[float] = None   # ... or, when set, this fixed bound per foot (N)
     fz_min_n: float = 0.0
-    solver: str = 'osqp'           # 'osqp' (sparse) or a backend added in qp_backends
+    solver: str = 'osqp'           # 'osqp' (sparse, qp_problem) or 'daqp' (condensed_qp)
     osqp: OsqpSettings = field(default_factory=OsqpSettings)
 
     def __post_init__(self):
@@ -53,6 +54,8 @@ class MpcSettings:
             raise ConfigError(f'friction coefficient mu must be in (0, 3], got {self.mu!r}')
         if not self.fz_max_factor > 0.0 or self.fz_min_n < 0.0:
             raise ConfigError('need fz_max_factor > 0 and fz_min_n >= 0')
+        if self.fz_max_n is not None and not self.fz_max_n > self.fz_min_n:
+            raise ConfigError(f'fz_max_n must exceed fz_min_n, got {self.fz_max_n!r}')
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,10 @@ def make_qp_backend(solver, n, horizon, A_mask, B_mask, P_mask, osqp_settings):
     """The QP workspace for a solver name. Every backend implements `solve_tick`."""
     if solver == 'osqp':
         return SparseMpcQp(n, horizon, A_mask, B_mask, P_mask, osqp_settings)
-    raise ConfigError(f"unknown QP solver {solver!r}; available: ['osqp']")
+    if solver == 'daqp':
+        from .condensed_qp import CondensedMpcQp     # daqp is optional (extras 'fast', 'dev')
+        return CondensedMpcQp(n, horizon)
+    raise ConfigError(f"unknown QP solver {solver!r}; available: ['osqp', 'daqp']")
 
 
 def _structural_masks(formulation, robot, dt_s):
@@ -177,7 +183,9 @@ class MpcController:
         c = model.A @ model.x_op + model.d - model.x_op      # one free step from x_op
         rows = contact_rows(normals, mu)
         stance_count = np.maximum(contact.sum(axis=1, keepdims=True), 1)
-        f_max = np.where(contact, s.fz_max_factor * self.robot.weight_n / stance_count, 0.0)
+        bound = (s.fz_max_factor * self.robot.weight_n / stance_count if s.fz_max_n is None
+                 else s.fz_max_n)
+        f_max = np.where(contact, bound, 0.0)
         f_min = np.where(contact, s.fz_min_n, 0.0)
         P_blocks, q = self._cost(model, ref, u_op, inputs.state.R_world_body)
         linearize_ms = 1e3 * (time.perf_counter() - start)

@@ -35,7 +35,8 @@ class FlipController:
         settings = MpcSettings(horizon=scenario.horizon or 3, dt_s=self.dt_s,
                                formulation=scenario.formulation,
                                vecr_variant=scenario.vecr_variant, mu=scenario.mu,
-                               fz_max_factor=scenario.fz_max_factor)
+                               fz_max_factor=scenario.fz_max_factor,
+                               fz_max_n=scenario.fz_max_n)
         self.core = TrajectoryMpc(robot, self.reference, scenario.weights, settings,
                                   self.ground)
         self.x_contact = float(self.reference.metadata.get('x_contact_m', 0.15))

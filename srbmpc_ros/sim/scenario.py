@@ -18,6 +18,8 @@ Schema (every key but `name`, `controller` and `duration_s` has a default):
   disturbances: [{t, duration_s, force_n: [x, y, z], torque_nm: [x, y, z]}]  world frame,
                                         at the CoM
   flip: {file: flip/flip_twist_45.csv, slope_deg: 45.0}   (reference: flip)
+  fz_max_factor: 3.0                   normal-force bound: factor m g / (stance feet), or
+  fz_max_n: null                       a fixed bound per foot (N) when given
 """
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +37,7 @@ from ..resources import config_path
 _KNOWN = {'name', 'controller', 'robot', 'reference', 'gait', 'gait_overrides', 'weights',
           'formulation', 'vecr_variant', 'horizon', 'mpc_dt_s', 'duration_s',
           'metrics_after_s', 'ground', 'initial_state', 'command', 'disturbances', 'flip',
-          'description', 'mu', 'fz_max_factor'}
+          'description', 'mu', 'fz_max_factor', 'fz_max_n'}
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,7 @@ class Scenario:
     slope_rad: float
     mu: float
     fz_max_factor: float
+    fz_max_n: float | None
     initial: dict
     keyframes: list
     disturbances: list = field(default_factory=list)
@@ -142,6 +145,7 @@ def scenario_from_dict(data: dict, source: str = '<dict>') -> Scenario:
         duration_s=duration, metrics_after_s=float(data.get('metrics_after_s', 1.0)),
         slope_rad=float(np.radians(ground.get('slope_deg', 0.0))), mu=mu,
         fz_max_factor=float(data.get('fz_max_factor', 3.0)),
+        fz_max_n=float(data['fz_max_n']) if data.get('fz_max_n') is not None else None,
         initial=dict(data.get('initial_state', {}) or {}), keyframes=keyframes,
         disturbances=disturbances, flip=dict(data.get('flip', {}) or {}))
 

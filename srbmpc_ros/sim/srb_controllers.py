@@ -39,7 +39,8 @@ class GaitController:
         settings = mpc_settings_for(gait, horizon=scenario.horizon, dt_s=scenario.mpc_dt_s,
                                     formulation=scenario.formulation,
                                     vecr_variant=scenario.vecr_variant, mu=scenario.mu,
-                                    fz_max_factor=scenario.fz_max_factor)
+                                    fz_max_factor=scenario.fz_max_factor,
+                               fz_max_n=scenario.fz_max_n)
         self.dt_s = settings.dt_s
         self.core = GaitMpc(robot, gait, scenario.weights, settings, self.ground)
         self._last_output = None

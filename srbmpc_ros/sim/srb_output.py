@@ -104,14 +104,14 @@ def flip_metrics(result: SimResult) -> dict:
         return int(np.argmin(np.abs(result.t - t)))
     landing, takeoff = at(0.5), at(0.2)
     w_error = result.x[:, 15:18] - result.ref_w
-    pitch_path = np.degrees(pitch_angles(result))
+    tilt = np.degrees(np.arccos(np.clip(rotations(result)[:, 2, 2], -1.0, 1.0)))
     return {
         'landing_orientation_error_deg': float(np.degrees(np.linalg.norm(errors[landing]))),
         'landing_orientation_error_vector_deg': np.degrees(errors[landing]).tolist(),
         'takeoff_orientation_error_deg': float(np.degrees(np.linalg.norm(errors[takeoff]))),
         'takeoff_body_rate_error_radps': float(np.linalg.norm(w_error[takeoff])),
         'landing_position_error_m': (result.x[landing, 0:3] - result.ref_p[landing]).tolist(),
-        'max_abs_pitch_deg_reached': float(np.abs(pitch_path).max()),
+        'max_tilt_deg': float(tilt.max()),          # angle of body z from world z
     }
 
 
