@@ -11,14 +11,19 @@ CoM at nominal height over feet placed under the hips, then four feet on the fla
 [0.5, 0.6) s, optimized too (braking the landing; not a hold), so every row satisfies the
 dynamics. Constraints: friction pyramid and 0 <= f_n <= f_max in each foot's ground frame
 (ramp frame for ramp feet), swing forces zero, stance feet fixed, hip-to-foot distance
-<= reach, CoM clearance above the ground in flight, R(0.5) = Rz(pi).
+<= reach, stance feet not above their hip along body z, CoM clearance above the ground in
+flight, R(0.5) = Rz(pi).
 
 Flight about the pitch axis: a torque-free body whose angular momentum stays near its
-largest-inertia (pitch) axis keeps that axis along the fixed world momentum, so the body y
+largest-inertia (pitch) axis keeps that axis near the fixed world momentum, so the body y
 axis, which ends at -y world (R = Rz(pi)), must already point near -y at take-off: the half
-twist is made on the ramp (mostly on the hind feet) and the flight is a pitch somersault.
-The cost charges the off-pitch body angular momentum in flight, the force effort and its
-rate, and the residual motion at 0.6 s.
+twist is made on the ramp (mostly on the hind feet, which end up crossed under the body) and
+the flight is a somersault with a bounded wobble. Stage 2 constrains the pitch share of the
+body momentum, |L_y| >= pitch_fraction |L| (0.8), at every flight node. The normal force is
+bounded at 2 m g per foot, half the 4 m g a controller may use, to leave it authority to
+correct (with f_n <= 2 m g a share of 0.85 is infeasible; with 4 m g, 0.9 is the limit and puts
+the hind forces on both bounds). The cost charges the off-pitch momentum in flight, the force
+effort and its rate, and the residual motion at 0.6 s.
 
 Usage: python -m srbmpc_ros.tools.flip_trajopt [--alpha-deg 45] [--out config/flip/...csv]
 """
@@ -37,6 +42,7 @@ from ..core.flip_reference import (csv_columns, initial_state, nominal_feet_worl
                                    ramp_normal, ramp_tangent)
 from ..core.legs import LEGS, NUM_LEGS
 from ..core.robot import DEFAULT_ROBOT, load_robot
+from ..core.srb_dynamics import continuous_dynamics
 from ..errors import ConfigError, SolverError
 
 FRONT, HIND = (0, 1), (2, 3)
@@ -54,17 +60,18 @@ class FlipProblem:
     t_touchdown_s: float = 0.5
     t_end_s: float = 0.6
     mu: float = 0.8
-    fn_max_factor: float = 4.0        # f_n <= factor * m g per foot
+    fn_max_factor: float = 2.0        # f_n <= factor * m g per foot (half the 4 m g limit)
     reach_m: float = 0.27             # hip-to-foot distance bound
-    leg_below_m: float = 0.08         # stance feet at least this far below the hip (body z)
+    leg_below_m: float = 0.0          # stance feet at least this far below the hip (body z)
     clearance_m: float = 0.1          # CoM above ground (ramp plane and flat) in flight
     landing_x_max_m: float = -0.02    # landing feet at x <= this (on the flat ground)
     w_max_radps: float = 40.0         # box bound on each body rate component
     weight_effort: float = 1.0        # sum dt |u / m g|^2
-    weight_rate: float = 0.05         # sum |du / m g|^2 within a phase
-    weight_axis: float = 100.0        # flight: off-pitch body momentum / reference momentum
-    weight_final_v: float = 1.0       # |v(t_end)|^2
-    weight_final_w: float = 0.05      # |w(t_end)|^2
+    weight_rate: float = 0.5          # sum |du / m g|^2 within a phase
+    weight_axis: float = 10.0         # flight: off-pitch body momentum / reference momentum
+    pitch_fraction: float = 0.8       # flight: |L_y| >= this |L| (body momentum), stage 2
+    weight_final_v: float = 10.0      # |v(t_end)|^2
+    weight_final_w: float = 0.5       # |w(t_end)|^2
     weight_final_R: float = 1.0       # 3 - tr(Rz(pi)^T R(t_end))
 
     def intervals(self) -> dict:
@@ -200,7 +207,7 @@ def landing_feet(p_touchdown, robot):
             for i in range(NUM_LEGS)]
 
 
-def solve(problem: FlipProblem, robot, verbose: bool = False, takeoff_axis_ratio=None,
+def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=None,
           warm_start=None) -> dict:
     """Build and solve the NLP; returns nodes X (N+1, 18), forces U (N, 12), feet, stats."""
     try:
@@ -266,13 +273,12 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, takeoff_axis_ratio
         w = X[15:18, k]
         off_axis = ca.vertcat(robot.inertia_body[0, 0] * w[0], robot.inertia_body[2, 2] * w[2])
         cost += problem.weight_axis * problem.dt_s * ca.sumsqr(off_axis / ref_momentum)
-    # Take-off with the body rate on the pitch axis: the torque-free flight is then a pure
-    # pitch somersault (Euler's equations keep w_x = w_z = 0 exactly, RK4 too).
-    k_to = ph['flight'][0]
-    if takeoff_axis_ratio is not None:
-        w_to, inertia = X[15:18, k_to], robot.inertia_body
-        off = ca.vertcat(inertia[0, 0] * w_to[0], inertia[2, 2] * w_to[2])
-        opti.subject_to(ca.sumsqr(off) <= (takeoff_axis_ratio * inertia[1, 1] * w_to[1]) ** 2)
+    # Flight about the pitch axis: the pitch share of the body angular momentum stays above
+    # pitch_fraction at every flight node (torque-free polhode kept near the stable y axis).
+    if pitch_fraction is not None:
+        for k in range(ph['flight'][0], ph['flight'][1] + 1):
+            L = ca.DM(robot.inertia_body) @ X[15:18, k]
+            opti.subject_to(L[1] ** 2 >= pitch_fraction ** 2 * ca.sumsqr(L))
     opti.subject_to(opti.bounded(-problem.w_max_radps, ca.vec(X[15:18, :]),
                                  problem.w_max_radps))
 
@@ -320,9 +326,25 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, takeoff_axis_ratio
                       'variables': int(opti.nx), 'constraints': int(opti.ng)}}
 
 
+def solve_flip(problem: FlipProblem, robot, verbose: bool = False) -> dict:
+    """Two deterministic stages: (1) from the smooth guess with the pitch axis only charged in
+    the cost, (2) warm-started from (1) with the flight pitch-momentum share constrained to
+    >= problem.pitch_fraction (a cold start with that constraint stalls as locally infeasible).
+    """
+    first = solve(problem, robot, verbose=verbose)
+    second = solve(problem, robot, verbose=verbose, pitch_fraction=problem.pitch_fraction,
+                   warm_start=(first['X'], first['U']))
+    s1, s2 = first['stats'], second['stats']
+    second['stats'] = {**s2, 'iterations': s1['iterations'] + s2['iterations'],
+                       'wall_time_s': round(s1['wall_time_s'] + s2['wall_time_s'], 3),
+                       'stage1': s1, 'stage2': dict(s2)}
+    return second
+
+
 def reference_table(problem: FlipProblem, robot, result: dict) -> np.ndarray:
     """Rows of the CSV (csv_columns order) from the solution."""
-    X, U, contact = result['X'], result['U'], result['contact']
+    X, U, contact = result['X'], result['U'].copy(), result['contact']
+    U[~np.repeat(contact, 3, axis=1)] = 0.0  # swing forces: exactly 0 (IPOPT gives ~1e-15)
     n = U.shape[0]
     k_hind_off = problem.intervals()['hind_ramp'][1]
     rows = []
@@ -336,6 +358,34 @@ def reference_table(problem: FlipProblem, robot, result: dict) -> np.ndarray:
         rows.append(np.concatenate([[k * problem.dt_s], X[k, 0:6], R.reshape(-1), X[k, 15:18],
                                     U[ki], contact[ki].astype(float), feet.reshape(-1)]))
     return np.array(rows)
+
+
+def flight_sensitivity(problem: FlipProblem, robot, table: np.ndarray,
+                       rate_error_radps: float = 0.1) -> list:
+    """Touchdown orientation error (deg) after a take-off body-rate error of +-rate_error on
+    each body axis, torque-free flight replayed with the numpy model (RK4 per interval)."""
+    k_to, k_td = problem.intervals()['flight']
+    R_td = table[k_td, 7:16].reshape(3, 3)  # row-major columns R11..R33
+    x_to = np.concatenate([table[k_to, 1:7], so3.vec(table[k_to, 7:16].reshape(3, 3)),
+                           table[k_to, 16:19]])
+    no_force, no_feet = np.zeros(12), np.zeros((NUM_LEGS, 3))
+
+    def f(x):
+        return continuous_dynamics(x, no_force, no_feet, robot)
+    errors = []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            x = x_to.copy()
+            x[15 + axis] += sign * rate_error_radps
+            for _ in range(k_td - k_to):
+                k1 = f(x)
+                k2 = f(x + 0.5 * problem.dt_s * k1)
+                k3 = f(x + 0.5 * problem.dt_s * k2)
+                k4 = f(x + problem.dt_s * k3)
+                x = x + problem.dt_s / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            R = so3.project(so3.unvec(x[6:15]))
+            errors.append(round(float(np.degrees(so3.angle_between(R, R_td))), 3))
+    return errors
 
 
 def summary(problem: FlipProblem, robot, table: np.ndarray) -> dict:
@@ -356,6 +406,8 @@ def summary(problem: FlipProblem, robot, table: np.ndarray) -> dict:
         'touchdown_w_body_radps': np.round(table[k_td, 16:19], 4).tolist(),
         'final_velocity_mps': np.round(table[-1, 4:7], 4).tolist(),
         'final_w_body_radps': np.round(table[-1, 16:19], 4).tolist(),
+        'touchdown_error_deg_for_0p1_radps_takeoff_rate_error_+x-x+y-y+z-z':
+            flight_sensitivity(problem, robot, table),
         'flight_min_pitch_momentum_fraction': round(float(
             np.min(np.abs(L[:, 1]) / np.linalg.norm(L, axis=1))), 4),
     }
@@ -436,7 +488,7 @@ def main(argv=None) -> int:
     robot = load_robot(args.robot)
     problem = FlipProblem(alpha_rad=float(np.radians(args.alpha_deg)),
                           x_contact_m=args.x_contact)
-    result = solve(problem, robot, verbose=args.verbose)
+    result = solve_flip(problem, robot, verbose=args.verbose)
     table = reference_table(problem, robot, result)
     meta = metadata(problem, robot, result, table, argv)
     write_outputs(Path(args.out), table, meta)
