@@ -15,5 +15,5 @@ horizon: 3
 duration_s: 0.6
 metrics_after_s: 0.0
 ground: {slope_deg: 53.6, mu: 0.8}
-fz_max_n: 215.8      # 4 m g per foot, the bound of the trajectory optimization
+fz_max_n: 215.8      # 4 m g per foot (the optimization kept 2.5 m g: the margin is for feedback)
 flip: {file: flip/flip_twist_45.csv, slope_deg: 53.6}

@@ -19,11 +19,11 @@ largest-inertia (pitch) axis keeps that axis near the fixed world momentum, so t
 axis, which ends at -y world (R = Rz(pi)), must already point near -y at take-off: the half
 twist is made on the ramp (mostly on the hind feet, which end up crossed under the body) and
 the flight is a somersault with a bounded wobble. Stage 2 constrains the pitch share of the
-body momentum, |L_y| >= pitch_fraction |L| (0.8), at every flight node. The normal force is
-bounded at 2 m g per foot, half the 4 m g a controller may use, to leave it authority to
-correct (with f_n <= 2 m g a share of 0.85 is infeasible; with 4 m g, 0.9 is the limit and puts
-the hind forces on both bounds). The cost charges the off-pitch momentum in flight, the force
-effort and its rate, and the residual motion at 0.6 s.
+body momentum, |L_y| >= pitch_fraction |L| (0.85), at every flight node. The normal force is
+bounded at 2.5 m g per foot, below the 4 m g a controller may use, to leave it authority to
+correct (with 2 m g a share of 0.85 is infeasible; with 4 m g, 0.9 is the limit and puts the
+hind forces on both bounds, 0.95 is infeasible). The cost charges the off-pitch momentum in
+flight, the force effort and its rate, and the residual motion at 0.6 s.
 
 Usage: python -m srbmpc_ros.tools.flip_trajopt [--alpha-deg 45] [--out config/flip/...csv]
 """
@@ -45,7 +45,7 @@ from ..core.robot import DEFAULT_ROBOT, load_robot
 from ..core.srb_dynamics import continuous_dynamics
 from ..errors import ConfigError, SolverError
 
-FRONT, HIND = (0, 1), (2, 3)
+HIND = (2, 3)  # HL, HR in LEGS order
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class FlipProblem:
     t_touchdown_s: float = 0.5
     t_end_s: float = 0.6
     mu: float = 0.8
-    fn_max_factor: float = 2.0        # f_n <= factor * m g per foot (half the 4 m g limit)
+    fn_max_factor: float = 2.5        # f_n <= factor * m g per foot (below a 4 m g limit)
     reach_m: float = 0.27             # hip-to-foot distance bound
     leg_below_m: float = 0.0          # stance feet at least this far below the hip (body z)
     clearance_m: float = 0.1          # CoM above ground (ramp plane and flat) in flight
@@ -69,7 +69,7 @@ class FlipProblem:
     weight_effort: float = 1.0        # sum dt |u / m g|^2
     weight_rate: float = 0.5          # sum |du / m g|^2 within a phase
     weight_axis: float = 10.0         # flight: off-pitch body momentum / reference momentum
-    pitch_fraction: float = 0.8       # flight: |L_y| >= this |L| (body momentum), stage 2
+    pitch_fraction: float = 0.85      # flight: |L_y| >= this |L| (body momentum), stage 2
     weight_final_v: float = 10.0      # |v(t_end)|^2
     weight_final_w: float = 0.5       # |w(t_end)|^2
     weight_final_R: float = 1.0       # 3 - tr(Rz(pi)^T R(t_end))
