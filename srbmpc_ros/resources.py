@@ -28,3 +28,16 @@ def share_dir() -> Path:
 def config_path(*parts: str) -> Path:
     """Path of a file under config/, e.g. config_path('robots', 'panther.yaml')."""
     return share_dir().joinpath('config', *parts)
+
+
+def load_yaml(path, what: str = 'file'):
+    """Parse a YAML file; a missing file or invalid YAML raises ConfigError naming the file."""
+    import yaml
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f'{what} {str(path)!r} does not exist')
+    with open(path, encoding='utf-8') as stream:
+        try:
+            return yaml.safe_load(stream)
+        except yaml.YAMLError as err:
+            raise ConfigError(f'{path}: invalid YAML: {err}') from err

@@ -4,10 +4,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..errors import ConfigError
-from ..resources import config_path
+from ..resources import config_path, load_yaml
 from .legs import LEGS
 
 DEFAULT_ROBOT = 'panther'
@@ -107,9 +106,4 @@ def robot_file(name_or_path: str) -> Path:
 def load_robot(name_or_path: str = DEFAULT_ROBOT) -> RobotModel:
     """Load and validate a robot description by name or YAML path."""
     path = robot_file(name_or_path)
-    with open(path, encoding='utf-8') as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as err:
-            raise ConfigError(f'{path}: invalid YAML: {err}') from err
-    return robot_from_dict(data, str(path))
+    return robot_from_dict(load_yaml(path, 'robot description'), str(path))

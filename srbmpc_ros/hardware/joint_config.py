@@ -10,13 +10,11 @@ firmware's packing ranges (motor side) and differ between vendor firmwares.
 """
 import math
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
-
-import yaml
 
 from ..core.legs import LEGS
 from ..errors import ConfigError
+from ..resources import load_yaml
 
 PROTOCOLS = ('cia402', 'mit')
 FEEDBACK_LAYOUTS = ('compact', 'velocity')
@@ -282,12 +280,5 @@ def hardware_config_from_dict(data: Any, source: str = '<dict>') -> HardwareConf
 
 def load_hardware_config(path) -> HardwareConfig:
     """Load and validate a hardware YAML file. Raises ConfigError naming the file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f'hardware configuration {str(path)!r} does not exist')
-    with open(path, encoding='utf-8') as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as err:
-            raise ConfigError(f'{path}: invalid YAML: {err}') from err
+    data = load_yaml(path, 'hardware configuration')
     return hardware_config_from_dict(data, str(path))

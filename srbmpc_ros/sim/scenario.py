@@ -25,14 +25,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..core import so3
 from ..core.reference import Command
 from ..core.srb_dynamics import RigidBodyState
 from ..core.weights import MpcWeights, load_weights, weights_from_dict
 from ..errors import ConfigError
-from ..resources import config_path
+from ..resources import config_path, load_yaml
 
 _KNOWN = {'name', 'controller', 'robot', 'reference', 'gait', 'gait_overrides', 'weights',
           'formulation', 'vecr_variant', 'horizon', 'mpc_dt_s', 'duration_s',
@@ -108,7 +107,7 @@ def scenario_from_dict(data: dict, source: str = '<dict>') -> Scenario:
     _require(controller in ('mpc', 'open_loop'),
              f"controller must be 'mpc' or 'open_loop', got {controller!r}", source)
     reference = data.get('reference', 'gait')
-    _require(reference in ('gait', 'flip'), f"reference must be 'gait' or 'flip'", source)
+    _require(reference in ('gait', 'flip'), f"reference must be 'gait' or 'flip', got {reference!r}", source)
     weights = data.get('weights', 'trot')
     weights = (weights_from_dict(weights, f'{source}:weights') if isinstance(weights, dict)
                else load_weights(str(weights)))
@@ -155,12 +154,8 @@ def load_scenario(path_or_name: str, **overrides) -> Scenario:
     path = Path(path_or_name)
     if not path.suffix:
         path = config_path('scenarios', f'{path_or_name}.yaml')
-    if not path.is_file():
-        raise ConfigError(f'scenario file {str(path)!r} does not exist')
-    with open(path, encoding='utf-8') as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as err:
-            raise ConfigError(f'{path}: invalid YAML: {err}') from err
+    data = load_yaml(path, 'scenario file')
+    if not isinstance(data, dict):
+        raise ConfigError(f'{path}: a scenario must be a mapping')
     data.update(overrides)
     return scenario_from_dict(data, str(path))
