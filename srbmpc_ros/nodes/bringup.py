@@ -1,0 +1,90 @@
+"""bringup: every node of the stack in one process.
+
+`ros2 run srbmpc_ros bringup --ros-args -p backend:=sim -p robot:=panther`. backend sim:
+sim_node (PyBullet); hardware: hardware_interface_node (CAN; imported only then). The other
+nodes are the same either way. Global `-p name:=value` arguments reach every node.
+"""
+import sys
+from typing import List, Optional
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..errors import ConfigError, SrbMpcError
+from . import parameters
+from .node_base import make_executor, spin_until_shutdown
+
+
+class Stack:
+    """The nodes of one process. overrides: {node name: [Parameter, ...]} (tests, demos)."""
+
+    def __init__(self, backend: str = 'sim', robot: str = 'panther', context=None,
+                 overrides: Optional[dict] = None, common: Optional[List[Parameter]] = None):
+        from .gait_scheduler_node import GaitSchedulerNode
+        from .leg_controller_node import LegControllerNode
+        from .mpc_node import MpcNode
+        from .state_estimator_node import StateEstimatorNode
+        overrides = overrides or {}
+        common = [Parameter('robot', Parameter.Type.STRING, robot), *(common or [])]
+
+        def make(cls, name):
+            return cls(context=context, parameter_overrides=[*common, *overrides.get(name, [])])
+
+        self.nodes = []
+        try:
+            if backend == 'sim':
+                from .sim_node import SimNode
+                self.backend = make(SimNode, 'sim_node')
+            elif backend == 'hardware':
+                from .hardware_interface_node import HardwareInterfaceNode
+                self.backend = HardwareInterfaceNode(
+                    context=context, parameter_overrides=[*common,
+                                                          *overrides.get('hardware', [])])
+            else:
+                raise ConfigError(f"backend must be 'sim' or 'hardware', got {backend!r}")
+            self.nodes.append(self.backend)
+            self.estimator = make(StateEstimatorNode, 'state_estimator_node')
+            self.scheduler = make(GaitSchedulerNode, 'gait_scheduler_node')
+            self.mpc = make(MpcNode, 'mpc_node')
+            self.leg_controller = make(LegControllerNode, 'leg_controller_node')
+            self.nodes += [self.estimator, self.scheduler, self.mpc, self.leg_controller]
+        except Exception:
+            self.destroy()
+            raise
+
+    def destroy(self) -> None:
+        for node in self.nodes:
+            close = getattr(node, 'close', None)
+            if close:
+                close()
+            node.destroy_node()
+        self.nodes = []
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    stack = None
+    try:
+        settings = Node('bringup')
+        values = parameters.declare(settings, parameters.BRINGUP)
+        settings.destroy_node()
+        try:
+            stack = Stack(values['backend'], values['robot'])
+        except SrbMpcError as err:   # a bad parameter, or no CAN bus for backend:=hardware
+            print(f'bringup: cannot start: {err}', file=sys.stderr)
+            return 2
+        spin_until_shutdown(make_executor(values['executor']), stack.nodes)
+    except ConfigError as err:
+        print(f'bringup: cannot start: {err}', file=sys.stderr)
+        return 2
+    finally:
+        if stack is not None:
+            stack.destroy()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,55 @@
+"""Lock-step bookkeeping for periodic inputs whose messages say when the next one is due.
+
+A periodic input (contact plan, GRFs) is first due at the consumer's first step t_0; a
+message stamped s is followed by one stamped at the first producer step >= s + its period.
+At a step t the consumer may compute once every input due at or before t (or, for inputs
+that must be strictly older, before t) has arrived. Pure Python (no rclpy).
+"""
+from typing import Dict, Optional
+
+
+class PeriodicInput:
+    """Messages of one periodic input by stamp (ns), with their periods (ns)."""
+
+    def __init__(self, strict: bool = False, keep: int = 50) -> None:
+        self.strict = strict          # the step needs inputs stamped < t (not <= t)
+        self.keep = keep
+        self.messages: Dict[int, object] = {}
+        self.periods: Dict[int, int] = {}
+        self.due: Optional[int] = None
+        self.latest: Optional[int] = None
+
+    def start(self, t0_ns: int) -> None:
+        if self.due is None:
+            self.due = int(t0_ns)
+
+    def add(self, t_ns: int, period_ns: int, message) -> None:
+        self.messages[t_ns] = message
+        self.periods[t_ns] = period_ns
+        if len(self.messages) > self.keep:
+            for stamp in sorted(self.messages)[:-self.keep]:
+                del self.messages[stamp]
+                del self.periods[stamp]
+
+    def ready(self, t_ns: int) -> bool:
+        """Whether every message due for step t has arrived (advances `due`)."""
+        if self.due is None:
+            return True
+        while self.due < t_ns or (self.due == t_ns and not self.strict):
+            limit = t_ns - 1 if self.strict else t_ns
+            answers = [s for s in self.messages if self.due <= s <= limit]
+            if not answers:
+                return False
+            stamp = min(answers)
+            self.due = stamp + self.periods[stamp]
+        return True
+
+    def skip(self, t_ns: int) -> None:
+        """Give up waiting at step t (a timeout): the next message is due after t."""
+        self.due = t_ns + 1
+
+    def at(self, t_ns: int):
+        """The newest message usable at step t (stamp <= t, or < t if strict), or None."""
+        limit = t_ns - 1 if self.strict else t_ns
+        stamps = [s for s in self.messages if s <= limit]
+        return self.messages[max(stamps)] if stamps else None

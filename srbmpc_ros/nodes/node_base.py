@@ -1,0 +1,134 @@
+"""What every node of the stack shares: QoS, parameter declaration, counters, throttled
+rejection of bad messages, diagnostics, and a `run(node_class)` main for executables."""
+import sys
+import time
+from typing import Callable, Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..errors import ConfigError, MessageError
+from . import parameters
+
+#: Lock-step topics: reliable, so a step's message is never dropped.
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+#: /clock: reliable, last value only.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+class StackNode(Node):
+    """A node with a parameter table, counters and a diagnostics publisher."""
+
+    TABLE: Sequence[parameters.Param] = ()
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        # use_sim_time defaults to true in this stack (the sim always publishes /clock);
+        # an explicit value (constructor, -p, --params-file) is kept.
+        if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        self.params = parameters.declare(self, self.TABLE)
+        self.counters = {'rejected': 0, 'timeouts': 0}
+        self._last_log = {}
+        self._diagnostics = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        # Pacing timers run on the wall clock: a sim-time timer would wait for the sim itself.
+        self.wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.params.get('diagnostics_period_s', 1.0), self.publish_diagnostics,
+                          clock=self.wall_clock)
+
+    def count(self, key: str, increment: int = 1) -> None:
+        self.counters[key] = self.counters.get(key, 0) + increment
+
+    def warn_throttled(self, key: str, text: str, period_s: float = 2.0) -> None:
+        now = time.monotonic()
+        if now - self._last_log.get(key, -1e9) >= period_s:
+            self._last_log[key] = now
+            self.get_logger().warning(text)
+
+    def reject(self, topic: str, err: MessageError) -> None:
+        """Count a malformed message and log (throttled)."""
+        self.count('rejected')
+        self.count(f'rejected.{topic}')
+        self.warn_throttled(f'reject.{topic}', f'rejected a {topic} message: {err}')
+
+    def guarded(self, topic: str, callback: Callable) -> Callable:
+        """Wrap a subscription callback: MessageError -> counted rejection."""
+        def wrapper(msg):
+            try:
+                callback(msg)
+            except MessageError as err:
+                self.reject(topic, err)
+        return wrapper
+
+    def diagnostic_values(self) -> dict:
+        """Extra key/values for diagnostics (override)."""
+        return {}
+
+    def diagnostic_level(self) -> bytes:
+        return DiagnosticStatus.WARN if self.counters.get('timeouts', 0) else DiagnosticStatus.OK
+
+    def publish_diagnostics(self) -> None:
+        values = {**self.counters, **self.diagnostic_values()}
+        status = DiagnosticStatus(level=self.diagnostic_level(), name=self.get_name(),
+                                  message='ok' if self.diagnostic_level() == DiagnosticStatus.OK
+                                  else 'see values',
+                                  hardware_id=str(self.params.get('robot', '')))
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def make_executor(kind: str, context=None):
+    """'events' (rclpy.experimental.EventsExecutor) or 'single' (SingleThreadedExecutor)."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    return rclpy.executors.SingleThreadedExecutor(context=context)
+
+
+def spin_until_shutdown(executor, nodes, context=None) -> None:
+    """Spin until SIGINT/SIGTERM shut the context down. EventsExecutor.spin() does not
+    return on shutdown, so this polls in short spin_once slices."""
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while rclpy.ok(context=context):
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except RuntimeError:
+                # EventsExecutor raises from a spin_once that a shutdown interrupts
+                if rclpy.ok(context=context):
+                    raise
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+
+
+def run(node_factory: Callable, args=None, executor: str = 'events') -> int:
+    """main() of one node: init, build (a ConfigError stops it with a clear message), spin
+    until Ctrl-C or SIGTERM, shut down. Returns the exit code."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = node_factory()
+        except ConfigError as err:
+            print(f'error: {err}', file=sys.stderr)
+            return 2
+        spin_until_shutdown(make_executor(executor), [node])
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

@@ -1,0 +1,186 @@
+"""Parameter tables of the nodes, declared once: name, type, default, description, range,
+read_only. `declare(node, table)` turns each row into a ParameterDescriptor (ranges enforced
+by ROS) and returns the values; a bad value at start-up raises ConfigError naming it.
+
+Structure (robot, horizon, MPC step, modes) is read-only; weights, gait, pushes, heights and
+timeouts are live-tunable (the nodes' on-set callbacks validate and apply them).
+"""
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence, Tuple
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
+
+from ..core.gait import GAIT_NAMES
+from ..errors import ConfigError
+
+DOUBLE = ParameterType.PARAMETER_DOUBLE
+INTEGER = ParameterType.PARAMETER_INTEGER
+STRING = ParameterType.PARAMETER_STRING
+BOOL = ParameterType.PARAMETER_BOOL
+DOUBLES = ParameterType.PARAMETER_DOUBLE_ARRAY
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter. range: (min, max) for numbers; choices: allowed strings."""
+
+    name: str
+    type: int
+    default: Any
+    description: str
+    range: Optional[Tuple[float, float]] = None
+    read_only: bool = True
+    choices: Optional[Sequence[str]] = None
+
+
+def descriptor(param: Param) -> ParameterDescriptor:
+    text = param.description
+    if param.choices:
+        text += f' (one of {list(param.choices)})'
+    d = ParameterDescriptor(name=param.name, type=param.type, description=text,
+                            read_only=param.read_only)
+    if param.range is not None and param.type == DOUBLE:
+        d.floating_point_range = [FloatingPointRange(from_value=float(param.range[0]),
+                                                     to_value=float(param.range[1]))]
+    elif param.range is not None and param.type == INTEGER:
+        d.integer_range = [IntegerRange(from_value=int(param.range[0]),
+                                        to_value=int(param.range[1]), step=1)]
+    return d
+
+
+def declare(node, table: Sequence[Param]) -> dict:
+    """Declare every row on `node`; {name: value}. Raises ConfigError on a bad override."""
+    values = {}
+    for param in table:
+        # An empty array default gives rclpy no type: declare the type itself (value None).
+        default = Parameter.Type.DOUBLE_ARRAY if (param.type == DOUBLES
+                                                  and not param.default) else param.default
+        try:
+            value = node.declare_parameter(param.name, default, descriptor(param)).value
+        except (ParameterException, TypeError, ValueError) as err:
+            raise ConfigError(f'{node.get_name()}: parameter {param.name!r}: {err}') from err
+        if param.choices and value not in param.choices:
+            raise ConfigError(f'{node.get_name()}: parameter {param.name!r} is {value!r}; '
+                              f'expected one of {list(param.choices)}')
+        values[param.name] = value
+    return values
+
+
+def check_choice(table: Sequence[Param], name: str, value) -> Optional[str]:
+    """A reason to reject `value` for a choices parameter at run time, else None."""
+    for param in table:
+        if param.name == name and param.choices and value not in param.choices:
+            return f'{name} must be one of {list(param.choices)}, got {value!r}'
+    return None
+
+
+# ---- shared rows ---------------------------------------------------------------------------
+ROBOT = Param('robot', STRING, 'panther', 'robot description name (config/robots/<robot>.yaml)'
+              ' or path')
+LOCKSTEP = Param('lockstep', BOOL, True, 'lock-step: compute step t_k only from inputs stamped'
+                 ' for t_k (buffer until they arrive); false: latest inputs, paced by arrival')
+INPUT_WAIT = Param('input_wait_s', DOUBLE, 1.0, 'lock-step: wall seconds to wait for a missing'
+                   ' input before computing without it (counted as a timeout)', (0.001, 60.0),
+                   read_only=False)
+DIAGNOSTICS = Param('diagnostics_period_s', DOUBLE, 1.0, 'diagnostics period (wall s)',
+                    (0.05, 60.0))
+
+SIM = (
+    ROBOT,
+    Param('mode', STRING, 'lockstep', 'lockstep: physics waits for the joint command answering'
+          ' the last joint states (and the GRFs on MPC ticks); realtime: wall-clock paced',
+          choices=('lockstep', 'realtime')),
+    Param('gui', BOOL, False, 'PyBullet GUI instead of DIRECT'),
+    Param('physics_dt_s', DOUBLE, 0.001, 'physics step (s)', (1e-4, 0.01)),
+    Param('publish_period_steps', INTEGER, 1, 'joint_states and imu/data every N physics steps',
+          (1, 100)),
+    Param('ground_truth_period_steps', INTEGER, 10, 'ground_truth/odom every N physics steps',
+          (1, 10000)),
+    Param('slope_rad', DOUBLE, 0.0, 'ground slope about the world y axis (rad)', (-0.4, 0.4)),
+    Param('friction', DOUBLE, 0.8, 'foot-ground friction coefficient', (0.05, 3.0)),
+    Param('start', STRING, 'stand', 'initial pose', choices=('stand', 'crouch')),
+    Param('crouch_height_fraction', DOUBLE, 0.5, 'crouch start: body height / nominal',
+          (0.3, 1.0)),
+    Param('seed', INTEGER, 0, 'sensor noise seed', (0, 2 ** 31 - 1)),
+    Param('imu_orientation_noise_deg', DOUBLE, 0.5, 'AHRS orientation noise, 1 sigma per axis'
+          ' (deg)', (0.0, 20.0)),
+    Param('imu_gyro_noise_radps', DOUBLE, 0.01, 'gyro noise 1 sigma (rad/s)', (0.0, 1.0)),
+    Param('imu_accel_noise_mps2', DOUBLE, 0.05, 'accelerometer noise 1 sigma (m/s^2)',
+          (0.0, 10.0)),
+    Param('imu_orientation_bias_deg', DOUBLES, [0.0, 0.0, 0.0], 'AHRS orientation bias,'
+          ' body-frame rotation vector (deg)'),
+    Param('imu_gyro_bias_radps', DOUBLES, [0.0, 0.0, 0.0], 'gyro bias (rad/s)'),
+    Param('imu_accel_bias_mps2', DOUBLES, [0.0, 0.0, 0.0], 'accelerometer bias (m/s^2)'),
+    Param('push_duration_s', DOUBLE, 0.1, 'duration of a push from sim/push (s)', (0.0, 10.0),
+          read_only=False),
+    Param('lockstep_timeout_s', DOUBLE, 2.0, 'lock-step: wall seconds to wait for a command or'
+          ' GRFs before stepping with damping (counted as a timeout)', (0.01, 600.0),
+          read_only=False),
+    Param('startup_timeout_s', DOUBLE, 60.0, 'lock-step: wall seconds to wait for the first'
+          ' command', (0.1, 3600.0)),
+    Param('resend_period_s', DOUBLE, 0.25, 'lock-step: republish the current sensors after this'
+          ' many wall seconds without an answer (late subscribers)', (0.01, 10.0)),
+    Param('command_timeout_s', DOUBLE, 0.05, 'realtime: command age (sim s) before the sim'
+          ' damps the joints', (0.001, 10.0), read_only=False),
+    Param('stop_after_s', DOUBLE, 0.0, 'pause the physics at this sim time (0: never)',
+          (0.0, 1e6), read_only=False),
+    DIAGNOSTICS,
+)
+
+ESTIMATOR = (ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS)
+
+SCHEDULER = (
+    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
+    Param('gait', STRING, 'trot', 'commanded gait (switchable at run time)', read_only=False,
+          choices=GAIT_NAMES),
+    Param('plan_step_s', DOUBLE, 0.01, 'contact plan sample step = its publication period (s)',
+          (0.001, 0.1)),
+    Param('plan_horizon_s', DOUBLE, 0.6, 'contact plan length (s)', (0.05, 5.0)),
+    Param('slope_rad', DOUBLE, 0.0, 'ground slope for the footholds (rad)', (-0.4, 0.4)),
+    Param('cmd_vel_timeout_s', DOUBLE, 0.0, 'cmd_vel age (wall s, judged on arrival) before it'
+          ' falls back to zero; 0: hold the last', (0.0, 3600.0), read_only=False),
+)
+
+WEIGHT_TERMS = ('p', 'v', 'R', 'w')
+MPC = (
+    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
+    Param('horizon', INTEGER, 7, 'MPC horizon (steps); changes the QP structure', (2, 50)),
+    Param('dt_s', DOUBLE, 0.02, 'MPC step (s), also its tick period', (0.002, 0.1)),
+    Param('formulation', STRING, 'vecR', 'linearization', choices=('vecR', 'eta')),
+    Param('weights', STRING, 'trot', 'initial weight preset (config/weights/<name>.yaml)'),
+    Param('mu', DOUBLE, 0.6, 'friction coefficient of the QP', (0.05, 3.0)),
+    Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0)),
+    Param('height_m', DOUBLE, 0.0, 'commanded body height (m); 0: the robot nominal height',
+          (0.0, 1.0), read_only=False),
+    Param('estimate_timeout_s', DOUBLE, 0.05, 'estimate age (sim s) before a safe stance',
+          (0.001, 10.0), read_only=False),
+    Param('plan_timeout_s', DOUBLE, 0.1, 'contact plan age (sim s) before a safe stance',
+          (0.001, 10.0), read_only=False),
+    *(Param(f'weights.{stage}.{term}', DOUBLES, [], f'{stage} weight of {term} (3 values);'
+            ' empty: the preset', read_only=False)
+      for stage in ('stage', 'terminal') for term in WEIGHT_TERMS),
+    Param('weights.input', DOUBLES, [], 'input weight R_u (3 values); empty: the preset',
+          read_only=False),
+)
+
+LEG_CONTROLLER = (
+    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
+    Param('grf_timeout_s', DOUBLE, 0.1, 'GRF age (sim s) before the legs damp', (0.001, 10.0),
+          read_only=False),
+    Param('estimate_timeout_s', DOUBLE, 0.05, 'estimate age (sim s) before the legs damp',
+          (0.001, 10.0), read_only=False),
+    Param('plan_timeout_s', DOUBLE, 0.2, 'plan age (sim s) before the legs damp',
+          (0.001, 10.0), read_only=False),
+    Param('damping_kd', DOUBLE, 0.5, 'joint damping (N m s/rad) of the safe output',
+          (0.0, 20.0), read_only=False),
+)
+
+BRINGUP = (
+    ROBOT,
+    Param('backend', STRING, 'sim', 'sim: PyBullet; hardware: the CAN hardware interface',
+          choices=('sim', 'hardware')),
+    Param('executor', STRING, 'events', 'rclpy executor', choices=('events', 'single')),
+)

@@ -1,0 +1,256 @@
+"""The node stack in PyBullet, headless, lock-step: a trot at 0.3 m/s, then what happened.
+
+`srbmpc_stack_demo [--robot panther] [--duration 6] [--vx 0.3] [--yaw-rate 0]`
+(or `python -m srbmpc_ros.tools.stack_demo`). Every node runs in this process through real
+rclpy topics (nodes.bringup); the sim publishes /clock and waits for each answer.
+
+`run_stack(Scenario)` is the harness the closed-loop tests and the benchmark use: the
+Stack plus a probe node that publishes cmd_vel / gait switches / pushes at sim times (the
+sim paused at each, so they land on the same step every run) and records
+ground_truth/odom and state_estimate.
+"""
+import argparse
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import List, Optional, Tuple
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Imu, JointState
+
+from ..nodes import conversions as cv
+from ..nodes.bringup import Stack
+from ..nodes.node_base import RELIABLE, make_executor
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+@dataclass
+class Scenario:
+    """What to run. commands: [(t_s, vx, vy, yaw_rate)]; gaits: [(t_s, name)];
+    pushes: [(t_s, (fx, fy, fz))] world N for the sim's push_duration_s."""
+
+    robot: str = 'panther'
+    duration_s: float = 5.0
+    commands: List[Tuple[float, float, float, float]] = field(
+        default_factory=lambda: [(0.0, 0.3, 0.0, 0.0)])
+    gaits: List[Tuple[float, str]] = field(default_factory=lambda: [(0.0, 'trot')])
+    pushes: List[Tuple[float, tuple]] = field(default_factory=list)
+    start: str = 'stand'
+    executor: str = 'events'
+    sim_overrides: List[Parameter] = field(default_factory=list)
+    latency: bool = False           # record imu/data -> joint_commands arrival times
+
+
+@dataclass
+class Record:
+    """Ground truth (K, ...) at the sim's ground-truth rate and the estimates at the same
+    stamps: t_s (K,), p (K, 3), v_world (K, 3), rpy (K, 3); est_p, est_v (K, 3)."""
+
+    t_s: np.ndarray
+    p: np.ndarray
+    v_world: np.ndarray
+    rpy: np.ndarray
+    est_p: np.ndarray
+    est_v: np.ndarray
+    wall_s: float
+    counters: dict
+    latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class Probe(Node):
+    """Feeds cmd_vel and pushes; records truth and estimates."""
+
+    def __init__(self, context=None, latency: bool = False) -> None:
+        super().__init__('stack_probe', context=context)
+        self.imu_wall, self.command_wall = {}, {}
+        if latency:
+            self.create_subscription(Imu, 'imu/data', self._on_imu, RELIABLE)
+            self.create_subscription(JointState, 'joint_commands', self._on_command, RELIABLE)
+        self.cmd = self.create_publisher(Twist, 'cmd_vel', RELIABLE)
+        self.push = self.create_publisher(WrenchStamped, 'sim/push', RELIABLE)
+        self.truth, self.estimates = {}, {}
+        self.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, RELIABLE)
+        self.create_subscription(Odometry, 'state_estimate', self._on_estimate, RELIABLE)
+
+    def _on_imu(self, msg):
+        self.imu_wall.setdefault(cv.stamp_ns(msg.header.stamp), time.monotonic())
+
+    def _on_command(self, msg):
+        self.command_wall.setdefault(cv.stamp_ns(msg.header.stamp), time.monotonic())
+
+    def latencies_ms(self) -> np.ndarray:
+        """imu/data arrival -> joint_commands arrival of the same stamp (ms)."""
+        common = sorted(set(self.imu_wall) & set(self.command_wall))
+        return np.array([(self.command_wall[s] - self.imu_wall[s]) * 1e3 for s in common])
+
+    def _on_truth(self, msg):
+        s = cv.odometry_from_msg(msg)
+        self.truth[s.t_ns] = s
+
+    def _on_estimate(self, msg):
+        s = cv.odometry_from_msg(msg)
+        if s.t_ns % 10_000_000 == 0:
+            self.estimates[s.t_ns] = s
+
+
+def rpy_of(R: np.ndarray) -> np.ndarray:
+    return np.array([np.arctan2(R[2, 1], R[2, 2]), -np.arcsin(np.clip(R[2, 0], -1, 1)),
+                     np.arctan2(R[1, 0], R[0, 0])])
+
+
+def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
+    """Run the scenario through real rclpy topics (own context) and return the record."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    stack = None
+    try:
+        sim = [Parameter('stop_after_s', Parameter.Type.DOUBLE, 0.0),
+               Parameter('start', Parameter.Type.STRING, scenario.start),
+               *scenario.sim_overrides]
+        gait0 = scenario.gaits[0][1]
+        stack = Stack('sim', scenario.robot, context=context, overrides={
+            'sim_node': sim,
+            'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, gait0)]})
+        probe = Probe(context, scenario.latency)
+        executor = make_executor(scenario.executor, context)
+        for node in [*stack.nodes, probe]:
+            executor.add_node(node)
+        commands = sorted(scenario.commands)
+        gaits = sorted(scenario.gaits)[1:]
+        pushes = sorted(scenario.pushes, key=lambda x: x[0])
+        sim_node = stack.backend
+        # The first command is in place before the sim starts stepping.
+        _, vx, vy, wz = commands.pop(0)
+        for _ in range(20):
+            probe.cmd.publish(cv.twist_msg(vx, vy, wz))
+            executor.spin_once(timeout_sec=0.005)
+        # Pause points: every scheduled event happens at a step boundary, deterministic.
+        events = sorted({t for t, *_ in commands} | {t for t, _ in gaits}
+                        | {t for t, _ in pushes} | {scenario.duration_s})
+        start = time.monotonic()
+        for stop in events:
+            sim_node.set_parameters([Parameter('stop_after_s', Parameter.Type.DOUBLE, stop)])
+            sim_node.advance()
+            while sim_node.t_ns < cv.seconds_to_ns(stop) - sim_node.dt_ns // 2:
+                executor.spin_once(timeout_sec=0.05)
+                if time.monotonic() - start > wall_limit_s:
+                    raise TimeoutError(f'stack run exceeded {wall_limit_s} s of wall time')
+            while commands and commands[0][0] <= stop + 1e-9:
+                _, vx, vy, wz = commands.pop(0)
+                _deliver(executor, probe.cmd, cv.twist_msg(vx, vy, wz),
+                         lambda: stack.mpc.command.vx == vx and stack.mpc.command.yaw_rate == wz
+                         and stack.scheduler.command.vx == vx)
+            while gaits and gaits[0][0] <= stop + 1e-9:
+                _, name = gaits.pop(0)
+                stack.scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING, name)])
+            while pushes and pushes[0][0] <= stop + 1e-9:
+                _, force = pushes.pop(0)
+                count = sim_node.counters.get('pushes', 0)
+                _deliver(executor, probe.push, cv.push_msg(sim_node.t_ns, force),
+                         lambda: len(sim_node._pushes) > 0 or
+                         sim_node.counters.get('pushes', 0) > count)
+        wall = time.monotonic() - start
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
+        return _record(probe, wall, counters)
+    finally:
+        if stack is not None:
+            stack.destroy()
+        rclpy.shutdown(context=context)
+
+
+def _deliver(executor, publisher, msg, arrived, budget_s: float = 5.0) -> None:
+    """Publish while the sim is paused until the stack has it (deterministic timing)."""
+    deadline = time.monotonic() + budget_s
+    publisher.publish(msg)
+    while not arrived() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    if not arrived():
+        raise TimeoutError(f'{publisher.topic_name} did not reach the stack')
+
+
+def _record(probe: Probe, wall: float, counters: dict) -> Record:
+    stamps = sorted(probe.truth)
+    truth = [probe.truth[s] for s in stamps]
+    est = [probe.estimates.get(s) for s in stamps]
+    return Record(
+        t_s=np.array(stamps) / 1e9, p=np.array([s.p_world for s in truth]),
+        v_world=np.array([s.v_world for s in truth]),
+        rpy=np.array([rpy_of(s.R_world_body) for s in truth]),
+        est_p=np.array([est[i].p_world if est[i] is not None else np.full(3, np.nan)
+                        for i in range(len(est))]),
+        est_v=np.array([est[i].v_world if est[i] is not None else np.full(3, np.nan)
+                        for i in range(len(est))]),
+        wall_s=wall, counters=counters, latency_ms=probe.latencies_ms())
+
+
+def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None) -> dict:
+    """Distance, mean speed, heights, falls, timeouts, QP failures, estimator errors."""
+    p, t = record.p, record.t_s
+    fell = bool(np.any(p[:, 2] < 0.6 * nominal_height_m)
+                or np.any(np.abs(record.rpy[:, :2]) > np.deg2rad(20.0)))
+    ok = ~np.isnan(record.est_p[:, 0])
+    distance = float(np.linalg.norm(p[-1, :2] - p[0, :2]))
+    yaw = np.unwrap(record.rpy[:, 2])
+    c = record.counters
+    return {
+        'sim_s': float(t[-1]), 'wall_s': record.wall_s,
+        'real_time_factor': float(t[-1] / record.wall_s) if record.wall_s > 0 else float('nan'),
+        'distance_m': distance, 'mean_vx_mps': float((p[-1, 0] - p[0, 0]) / (t[-1] - t[0])),
+        'mean_yaw_rate_radps': float((yaw[-1] - yaw[0]) / (t[-1] - t[0])),
+        'height_mean_m': float(p[:, 2].mean()), 'height_min_m': float(p[:, 2].min()),
+        'max_roll_pitch_deg': float(np.degrees(np.abs(record.rpy[:, :2]).max())),
+        'fell': fell,
+        'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
+        'rejected': sum(v.get('rejected', 0) for v in c.values()),
+        'qp_failures': c.get('mpc_node', {}).get('qp_failures', 0),
+        'safe_stance': c.get('mpc_node', {}).get('safe_stance', 0),
+        'damping': c.get('leg_controller_node', {}).get('damping', 0),
+        'estimator_final_xy_error_m': float(np.linalg.norm(
+            record.est_p[ok][-1, :2] - p[ok][-1, :2])) if ok.any() else float('nan'),
+        'estimator_velocity_rms_mps': float(np.sqrt(np.mean(np.sum(
+            (record.est_v[ok] - record.v_world[ok]) ** 2, axis=1)))) if ok.any() else
+        float('nan'),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--robot', default='panther')
+    parser.add_argument('--duration', type=float, default=6.0, help='sim seconds')
+    parser.add_argument('--vx', type=float, default=0.3, help='forward speed command (m/s)')
+    parser.add_argument('--yaw-rate', type=float, default=0.0, help='yaw rate command (rad/s)')
+    parser.add_argument('--gait', default='trot')
+    args = parser.parse_args(argv)
+    from ..core.robot import load_robot
+    height = load_robot(args.robot).nominal_height_m
+    print(f'stack demo: {args.robot} {args.gait} at {args.vx} m/s, {args.yaw_rate} rad/s for '
+          f'{args.duration} s (lock-step, PyBullet DIRECT)', flush=True)
+    record = run_stack(Scenario(robot=args.robot, duration_s=args.duration,
+                                commands=[(0.0, args.vx, 0.0, args.yaw_rate)],
+                                gaits=[(0.0, args.gait)]))
+    s = summary(record, height)
+    print(f"  simulated {s['sim_s']:.2f} s in {s['wall_s']:.1f} s wall "
+          f"(real-time factor {s['real_time_factor']:.2f})")
+    print(f"  distance {s['distance_m']:.3f} m, mean forward speed {s['mean_vx_mps']:.3f} m/s "
+          f"(command {args.vx}), mean yaw rate {s['mean_yaw_rate_radps']:.3f} rad/s")
+    print(f"  body height mean {s['height_mean_m']:.3f} m, min {s['height_min_m']:.3f} m "
+          f"(nominal {height}); max |roll|,|pitch| {s['max_roll_pitch_deg']:.1f} deg")
+    print(f"  falls: {'YES' if s['fell'] else 'none'}; lock-step timeouts: {s['timeouts']}; "
+          f"QP failures: {s['qp_failures']}; rejected messages: {s['rejected']}; "
+          f"safe stances: {s['safe_stance']}; damped steps: {s['damping']}")
+    print(f"  estimator: final horizontal error {s['estimator_final_xy_error_m']:.4f} m, "
+          f"velocity RMS error {s['estimator_velocity_rms_mps']:.4f} m/s")
+    return 1 if s['fell'] or s['timeouts'] else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""Round trips and validation of the message conversions (no spinning needed)."""
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+pytestmark = pytest.mark.ros
+
+from srbmpc_ros.core.gait import load_gait  # noqa: E402
+from srbmpc_ros.core.leg_kinematics import joint_names  # noqa: E402
+from srbmpc_ros.core.state_estimator import ImuReading  # noqa: E402
+from srbmpc_ros.errors import MessageError  # noqa: E402
+from srbmpc_ros.nodes import conversions as cv  # noqa: E402
+from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+
+RNG = np.random.default_rng(4)
+NAMES = joint_names()
+
+
+def test_stamp_round_trip():
+    for t in (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012):
+        assert cv.stamp_ns(cv.to_stamp(t)) == t
+    with pytest.raises(MessageError):
+        cv.to_stamp(-1)
+
+
+def test_joint_state_round_trip_and_reorder():
+    q, qd, tau = RNG.normal(size=(3, 12))
+    msg = cv.joint_state_msg(5_000_000, NAMES, q, qd, tau)
+    order = list(reversed(NAMES))
+    back = cv.joint_state_from_msg(msg, order)
+    assert back.t_ns == 5_000_000
+    np.testing.assert_array_equal(back.q_rad, q[::-1])
+    np.testing.assert_array_equal(back.tau_nm, tau[::-1])
+
+
+@pytest.mark.parametrize('mutate', [
+    lambda m: m.position.__setitem__(0, math.nan),
+    lambda m: setattr(m, 'velocity', m.velocity[:5]),
+    lambda m: m.name.__setitem__(0, 'nope'),
+])
+def test_joint_state_rejects(mutate):
+    msg = cv.joint_state_msg(0, NAMES, *RNG.normal(size=(3, 12)))
+    mutate(msg)
+    with pytest.raises(MessageError):
+        cv.joint_state_from_msg(msg, NAMES)
+
+
+def test_joint_command_round_trip_optional_targets():
+    effort, q = RNG.normal(size=(2, 12))
+    t, cmd = cv.joint_command_from_msg(cv.joint_command_msg(7, NAMES, effort, q), NAMES)
+    assert t == 7 and cmd.qd_des_radps is None
+    np.testing.assert_array_equal(cmd.effort_nm, effort)
+    np.testing.assert_array_equal(cmd.q_des_rad, q)
+    with pytest.raises(MessageError):
+        cv.joint_command_msg(7, NAMES, np.full(12, np.nan))
+
+
+def test_imu_round_trip_quaternion_order_xyzw():
+    quat = np.array([0.1, -0.2, 0.3, 0.9])
+    quat /= np.linalg.norm(quat)
+    reading = ImuReading(0.25, quat, np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.1, 9.8]))
+    msg = cv.imu_msg(250_000_000, reading)
+    assert msg.orientation.w == pytest.approx(quat[3])
+    back = cv.imu_from_msg(msg)
+    np.testing.assert_allclose(back.quat_xyzw, quat)
+    np.testing.assert_allclose(back.specific_force_body_mps2, reading.specific_force_body_mps2)
+    assert back.t_s == 0.25
+    msg.orientation.w = 3.0
+    with pytest.raises(MessageError):
+        cv.imu_from_msg(msg)
+
+
+def test_odometry_round_trip_twist_in_body_frame():
+    from scipy.spatial.transform import Rotation
+    quat = Rotation.from_euler('z', 0.7).as_quat()
+    p, v, w = np.array([1.0, 2.0, 0.2]), np.array([0.3, 0.0, 0.0]), np.array([0, 0, 0.5])
+    msg = cv.odometry_msg(10, p, quat, v, w, [0.01] * 3, [0.02] * 3)
+    assert msg.header.frame_id == 'odom' and msg.child_frame_id == 'base_link'
+    assert msg.twist.twist.linear.y == pytest.approx(-0.3 * math.sin(0.7))
+    back = cv.odometry_from_msg(msg)
+    np.testing.assert_allclose(back.v_world, v, atol=1e-12)
+    np.testing.assert_allclose(back.position_std_m, 0.01)
+    msg.pose.pose.position.x = math.inf
+    with pytest.raises(MessageError):
+        cv.odometry_from_msg(msg)
+
+
+def test_contact_plan_round_trip_and_lookup():
+    gait = load_gait('trot')
+    plan = sample_gait(gait, 1_230_000_000, 10_000_000, 60)
+    msg = cv.contact_plan_msg(plan)
+    assert msg.joint_names == ['FL', 'FR', 'HL', 'HR'] and msg.header.frame_id == 'trot'
+    back = cv.contact_plan_from_msg(msg)
+    np.testing.assert_array_equal(back.stance, plan.stance)
+    assert back.step_ns == 10_000_000 and back.next_plan_ns == 1_240_000_000
+    for t in np.arange(1.23, 1.80, 0.0037):
+        state = back.at(int(round(t * 1e9)))
+        np.testing.assert_array_equal(state.contact, gait.contact(t))
+        np.testing.assert_allclose(state.swing_progress, gait.swing_progress(t), atol=1e-6)
+    msg.points[3].positions[0] = 0.5
+    with pytest.raises(MessageError):
+        cv.contact_plan_from_msg(msg)
+
+
+def test_footholds_and_grf_round_trip():
+    points = RNG.normal(size=(4, 3))
+    t, back = cv.footholds_from_msg(cv.footholds_msg(3, points))
+    assert t == 3
+    np.testing.assert_array_equal(back, points)
+    forces = RNG.normal(size=(7, 4, 3))
+    grf = cv.grf_from_msg(cv.grf_msg(cv.GrfPlan(20_000_000, 20_000_000, forces)))
+    np.testing.assert_array_equal(grf.forces_world, forces)
+    assert grf.next_tick_ns == 40_000_000
+    bad = cv.grf_msg(cv.GrfPlan(0, 1, forces))
+    bad.points[2].effort = bad.points[2].effort[:11]
+    with pytest.raises(MessageError):
+        cv.grf_from_msg(bad)
+    with pytest.raises(MessageError):
+        cv.grf_msg(cv.GrfPlan(0, 1, np.full((2, 4, 3), np.nan)))
+
+
+def test_twist_and_push():
+    command = cv.command_from_twist(cv.twist_msg(0.3, 0.1, 0.5), 0.2)
+    assert (command.vx, command.vy, command.yaw_rate, command.height_m) == (0.3, 0.1, 0.5, 0.2)
+    np.testing.assert_array_equal(cv.push_from_msg(cv.push_msg(0, [0, 20, 0])), [0, 20, 0])
+    msg = cv.twist_msg()
+    msg.linear.x = math.nan
+    with pytest.raises(MessageError):
+        cv.command_from_twist(msg, 0.2)

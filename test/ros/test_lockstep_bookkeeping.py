@@ -1,0 +1,55 @@
+"""nodes.lockstep.PeriodicInput and nodes.contact_plan: what 'due by t' means (pure)."""
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+pytestmark = pytest.mark.ros
+
+from srbmpc_ros.core.gait import load_gait  # noqa: E402
+from srbmpc_ros.errors import MessageError  # noqa: E402
+from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+from srbmpc_ros.nodes.lockstep import PeriodicInput  # noqa: E402
+
+MS = 1_000_000
+
+
+def test_input_due_at_t_blocks_until_it_arrives():
+    grf = PeriodicInput()
+    grf.start(0)
+    assert not grf.ready(0)
+    grf.add(0, 20 * MS, 'a')
+    assert grf.ready(0) and grf.ready(19 * MS)
+    assert not grf.ready(20 * MS)
+    grf.add(20 * MS, 20 * MS, 'b')
+    assert grf.ready(25 * MS) and grf.at(25 * MS) == 'b'
+
+
+def test_strict_input_needs_the_one_stamped_before_t():
+    plan = PeriodicInput(strict=True)
+    plan.start(0)
+    assert plan.ready(0) and plan.at(0) is None
+    assert not plan.ready(MS)
+    plan.add(0, 10 * MS, 'p0')
+    assert plan.ready(MS) and plan.at(10 * MS) == 'p0'
+    assert not plan.ready(11 * MS)
+    plan.skip(11 * MS)
+    assert plan.ready(11 * MS)
+
+
+def test_arrival_order_does_not_matter():
+    a, b = PeriodicInput(), PeriodicInput()
+    for x in (a, b):
+        x.start(0)
+    for stamp in (0, 10, 20):
+        a.add(stamp * MS, 10 * MS, stamp)
+    for stamp in (20, 0, 10):
+        b.add(stamp * MS, 10 * MS, stamp)
+    assert a.ready(25 * MS) and b.ready(25 * MS) and a.at(25 * MS) == b.at(25 * MS) == 20
+
+
+def test_plan_lookup_outside_its_span_is_an_error():
+    plan = sample_gait(load_gait('trot'), 0, 10 * MS, 5)
+    np.testing.assert_array_equal(plan.at(0).contact, load_gait('trot').contact(0.0))
+    with pytest.raises(MessageError):
+        plan.at(50 * MS)
+    assert plan.contact_sequence(0, 0.02, 7).shape == (7, 4)

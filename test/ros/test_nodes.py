@@ -1,0 +1,289 @@
+"""Node tests through real rclpy topics: parameters, bad input, stale input, no NaN out."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip('rclpy')
+pytestmark = pytest.mark.ros
+
+from geometry_msgs.msg import PoseArray  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from srbmpc_ros.core.gait import load_gait  # noqa: E402
+from srbmpc_ros.core.leg_kinematics import joint_names, nominal_joint_angles  # noqa: E402
+from srbmpc_ros.core.robot import load_robot  # noqa: E402
+from srbmpc_ros.nodes import conversions as cv  # noqa: E402
+from srbmpc_ros.nodes import parameters  # noqa: E402
+from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+from srbmpc_ros.nodes.gait_scheduler_node import GaitSchedulerNode  # noqa: E402
+from srbmpc_ros.nodes.leg_controller_node import LegControllerNode  # noqa: E402
+from srbmpc_ros.nodes.mpc_node import MpcNode  # noqa: E402
+from srbmpc_ros.nodes.sim_node import SimNode  # noqa: E402
+from srbmpc_ros.nodes.state_estimator_node import StateEstimatorNode  # noqa: E402
+
+from ros_harness import Harness  # noqa: E402
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+ROBOT = load_robot('panther')
+NAMES = joint_names()
+FAST_WAIT = [Parameter('input_wait_s', Parameter.Type.DOUBLE, 0.05)]
+NODES = {'sim_node': SimNode, 'state_estimator_node': StateEstimatorNode,
+         'gait_scheduler_node': GaitSchedulerNode, 'mpc_node': MpcNode,
+         'leg_controller_node': LegControllerNode}
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    yield h
+    h.close()
+
+
+def _finite_msg(msg):
+    values = []
+    if isinstance(msg, JointState):
+        values = [*msg.position, *msg.velocity, *msg.effort]
+    elif isinstance(msg, JointTrajectory):
+        values = [v for p in msg.points for v in (*p.positions, *p.velocities, *p.effort)]
+    return all(math.isfinite(v) for v in values)
+
+
+def _odometry(t_ns, p=(0.0, 0.0, 0.2)):
+    return cv.odometry_msg(t_ns, p, [0, 0, 0, 1.0], [0, 0, 0], [0, 0, 0])
+
+
+def _joints(t_ns, qd=None):
+    q = nominal_joint_angles(ROBOT)
+    return cv.joint_state_msg(t_ns, NAMES, q, np.zeros(12) if qd is None else qd, np.zeros(12))
+
+
+@pytest.mark.parametrize('name', sorted(NODES))
+def test_each_node_starts_with_defaults_and_declares_ranges(harness, name):
+    node = harness.add(NODES[name](context=harness.context))
+    assert node.get_parameter('use_sim_time').value is True
+    assert node.get_parameter('robot').value == 'panther'
+    for param in NODES[name].TABLE:
+        described = node.describe_parameter(param.name)
+        assert described.read_only == param.read_only
+        if param.range is not None:
+            assert described.floating_point_range or described.integer_range
+
+
+def test_out_of_range_parameter_stops_the_node_with_a_clear_message(harness):
+    from srbmpc_ros.errors import ConfigError
+    with pytest.raises(ConfigError, match='horizon'):
+        MpcNode(context=harness.context,
+                parameter_overrides=[Parameter('horizon', Parameter.Type.INTEGER, 500)])
+
+
+def test_every_config_parameter_key_is_declared(harness):
+    """ROS parameter files under config/ and the weight presets the MPC exposes."""
+    declared = {name: {p.name for p in cls.TABLE} for name, cls in NODES.items()}
+    for path in CONFIG.rglob('*.yaml'):
+        data = yaml.safe_load(path.read_text()) or {}
+        for node_name, section in (data.items() if isinstance(data, dict) else []):
+            if isinstance(section, dict) and 'ros__parameters' in section:
+                short = node_name.strip('/').split('/')[-1]
+                if short in declared:
+                    unknown = set(section['ros__parameters']) - declared[short]
+                    assert not unknown, f'{path}: {short} does not declare {unknown}'
+    for path in (CONFIG / 'weights').glob('*.yaml'):
+        data = yaml.safe_load(path.read_text())
+        keys = {f'weights.{stage}.{term}' for stage in ('stage', 'terminal')
+                for term in data.get(stage, {})}
+        if 'input' in data:
+            keys.add('weights.input')
+        assert keys <= declared['mpc_node'], f'{path}: {keys - declared["mpc_node"]}'
+    # Live weight tuning is accepted and applied, a bad value is refused with a reason.
+    node = harness.add(MpcNode(context=harness.context))
+    ok = node.set_parameters([Parameter('weights.stage.p', Parameter.Type.DOUBLE_ARRAY,
+                                        [1.0, 2.0, 3.0])])[0]
+    assert ok.successful
+    np.testing.assert_array_equal(node.core.mpc.weights.stage['p'], [1.0, 2.0, 3.0])
+    bad = node.set_parameters([Parameter('weights.stage.p', Parameter.Type.DOUBLE_ARRAY,
+                                         [1.0, -2.0, 3.0])])[0]
+    assert not bad.successful and 'p' in bad.reason
+    assert not node.set_parameters([Parameter('horizon', Parameter.Type.INTEGER, 9)])[0].successful
+
+
+def test_bad_messages_are_rejected_and_counted(harness):
+    mpc = harness.add(MpcNode(context=harness.context))
+    est = harness.add(StateEstimatorNode(context=harness.context))
+    harness.record(JointTrajectory, 'grf')
+    harness.record(Odometry, 'state_estimate')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    plan = harness.publisher(JointTrajectory, 'contact_plan')
+    imu = harness.publisher(Imu, 'imu/data')
+    assert harness.wait_matched()
+    bad_odom = _odometry(0)
+    bad_odom.pose.pose.position.x = math.nan
+    odom.publish(bad_odom)
+    bad_plan = cv.contact_plan_msg(sample_gait(load_gait('trot'), 0, 10_000_000, 10))
+    bad_plan.joint_names = ['FL', 'FR', 'HL', 'XX']
+    plan.publish(bad_plan)
+    bad_imu = Imu()
+    bad_imu.orientation.w = math.inf
+    imu.publish(bad_imu)
+    assert harness.spin_until(lambda: mpc.counters['rejected'] >= 2
+                              and est.counters['rejected'] >= 2)
+    assert mpc.counters['rejected.state_estimate'] == 1
+    assert mpc.counters['rejected.contact_plan'] == 1
+    assert est.counters['rejected.imu/data'] == 1
+    assert harness.received['grf'] == []
+
+
+def test_stale_plan_makes_the_mpc_hold_a_safe_stance(harness):
+    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=FAST_WAIT))
+    harness.record(JointTrajectory, 'grf')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    joints = harness.publisher(JointState, 'joint_states')
+    plan = harness.publisher(JointTrajectory, 'contact_plan')
+    assert harness.wait_matched()
+    plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), 0, 10_000_000, 60)))
+    harness.spin_until(lambda: mpc.plans.messages, 2.0)
+    joints.publish(_joints(2_000_000_000))
+    odom.publish(_odometry(2_000_000_000))       # plan is 2 s old: stale
+    assert harness.spin_until(lambda: harness.received['grf'])
+    grf = cv.grf_from_msg(harness.received['grf'][0])
+    np.testing.assert_allclose(grf.forces_world[0, :, 2], ROBOT.weight_n / 4.0)
+    np.testing.assert_allclose(grf.forces_world[0, :, :2], 0.0)
+    assert mpc.counters['safe_stance'] == 1
+    assert all(_finite_msg(m) for m in harness.received['grf'])
+
+
+def test_fresh_inputs_give_a_solved_mpc_tick(harness):
+    from diagnostic_msgs.msg import DiagnosticArray
+    mpc = harness.add(MpcNode(context=harness.context))
+    harness.record(JointTrajectory, 'grf')
+    harness.record(DiagnosticArray, 'mpc/status')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    joints = harness.publisher(JointState, 'joint_states')
+    plan = harness.publisher(JointTrajectory, 'contact_plan')
+    assert harness.wait_matched()
+    t = 1_000_000_000
+    plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
+    joints.publish(_joints(t))
+    odom.publish(_odometry(t))
+    assert harness.spin_until(lambda: harness.received['grf'])
+    grf = cv.grf_from_msg(harness.received['grf'][0])
+    assert harness.spin_until(lambda: harness.received['mpc/status'])
+    status = {kv.key: kv.value for kv in harness.received['mpc/status'][0].status[0].values}
+    assert status['status'] == '0' and float(status['solve_ms']) > 0.0
+    assert int(status['plan_stamp_ns']) == t
+    assert mpc.counters['ticks'] == 1 and mpc.counters['qp_failures'] == 0
+    assert grf.t_ns == t and grf.step_ns == 20_000_000
+    assert grf.forces_world[0, :, 2].sum() == pytest.approx(ROBOT.weight_n, rel=0.3)
+
+
+def test_silent_controller_makes_the_leg_controller_damp(harness):
+    legs = harness.add(LegControllerNode(context=harness.context,
+                                         parameter_overrides=FAST_WAIT))
+    harness.record(JointState, 'joint_commands')
+    joints = harness.publisher(JointState, 'joint_states')
+    assert harness.wait_matched()
+    qd = np.linspace(-1.0, 1.0, 12)
+    joints.publish(_joints(5_000_000, qd))       # no estimate, plan or GRFs ever arrive
+    assert harness.spin_until(lambda: harness.received['joint_commands'])
+    msg = harness.received['joint_commands'][0]
+    assert cv.stamp_ns(msg.header.stamp) == 5_000_000
+    np.testing.assert_allclose(msg.effort, -0.5 * qd)
+    assert len(msg.position) == 0 and len(msg.velocity) == 0
+    assert legs.counters['damping'] == 1 and legs.counters['timeouts'] == 1
+
+
+def test_sim_rejects_bad_commands_and_damps_when_the_controller_is_silent(harness):
+    sim = harness.add(SimNode(context=harness.context, parameter_overrides=[
+        Parameter('lockstep_timeout_s', Parameter.Type.DOUBLE, 0.05),
+        Parameter('startup_timeout_s', Parameter.Type.DOUBLE, 0.2)]))
+    harness.record(JointState, 'joint_states')
+    commands = harness.publisher(JointState, 'joint_commands')
+    assert harness.wait_matched()
+    assert harness.spin_until(lambda: harness.received['joint_states'])
+    bad = cv.joint_command_msg(0, NAMES, np.zeros(12))
+    bad.effort[3] = math.nan
+    commands.publish(bad)
+    assert harness.spin_until(lambda: sim.counters['rejected'] == 1)
+    assert harness.spin_until(lambda: sim.counters['timeouts'] >= 2, 5.0)
+    assert sim.t_ns >= 2_000_000                 # it stepped, with damping
+    assert all(_finite_msg(m) for m in harness.received['joint_states'])
+
+
+def test_lockstep_command_stamp_answers_the_joint_state_stamp(harness):
+    sim = harness.add(SimNode(context=harness.context))
+    harness.record(JointState, 'joint_states')
+    commands = harness.publisher(JointState, 'joint_commands')
+    grf = harness.publisher(JointTrajectory, 'grf')
+    assert harness.wait_matched()
+    assert harness.spin_until(lambda: harness.received['joint_states'])
+    grf.publish(cv.grf_msg(cv.GrfPlan(0, 20_000_000, np.zeros((2, 4, 3)))))
+    commands.publish(cv.joint_command_msg(1, NAMES, np.zeros(12)))   # wrong stamp: ignored
+    harness.spin_until(lambda: False, 0.2)
+    assert sim.t_ns == 0
+    commands.publish(cv.joint_command_msg(0, NAMES, np.zeros(12)))
+    assert harness.spin_until(lambda: sim.t_ns == 1_000_000)
+    commands.publish(cv.joint_command_msg(1_000_000, NAMES, np.zeros(12)))
+    assert harness.spin_until(lambda: sim.t_ns == 2_000_000)
+    assert sim.counters['timeouts'] == 0
+
+
+def test_gait_switch_is_carried_by_the_plan(harness):
+    scheduler = harness.add(GaitSchedulerNode(context=harness.context))
+    harness.record(JointTrajectory, 'contact_plan')
+    harness.record(PoseArray, 'footholds')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    assert harness.wait_matched()
+    odom.publish(_odometry(0))
+    assert harness.spin_until(lambda: harness.received['contact_plan'])
+    assert harness.received['contact_plan'][0].header.frame_id == 'trot'
+    assert not scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING,
+                                                   'moonwalk')])[0].successful
+    assert scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING,
+                                               'bound')])[0].successful
+    odom.publish(_odometry(10_000_000))
+    assert harness.spin_until(lambda: len(harness.received['contact_plan']) == 2
+                              and len(harness.received['footholds']) == 2)
+    plan = cv.contact_plan_from_msg(harness.received['contact_plan'][1])
+    assert plan.gait == 'bound'
+
+
+def test_parameter_table_rows_are_well_formed():
+    for table in (parameters.SIM, parameters.ESTIMATOR, parameters.SCHEDULER,
+                  parameters.MPC, parameters.LEG_CONTROLLER, parameters.BRINGUP):
+        names = [p.name for p in table]
+        assert len(names) == len(set(names))
+        for p in table:
+            assert p.description
+            if p.range is not None and p.default not in ([], None):
+                assert p.range[0] <= p.default <= p.range[1] or p.default == 0.0
+
+
+def test_stale_estimate_in_realtime_mode_gives_a_safe_stance(harness):
+    from rosgraph_msgs.msg import Clock
+    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=[
+        Parameter('lockstep', Parameter.Type.BOOL, False)]))
+    harness.record(JointTrajectory, 'grf')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    joints = harness.publisher(JointState, 'joint_states')
+    plan = harness.publisher(JointTrajectory, 'contact_plan')
+    clock = harness.probe.create_publisher(Clock, '/clock', 10)
+    assert harness.wait_matched()
+    t = 1_000_000_000
+    plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
+    joints.publish(_joints(t))
+    harness.spin_until(lambda: mpc.plans.messages and mpc._joints, 2.0)
+    odom.publish(_odometry(t))
+    assert harness.spin_until(lambda: harness.received['grf'])
+    assert mpc.counters['safe_stance'] == 0          # fresh: a solved tick
+    # The sim clock runs on, the estimator has gone silent: safe stance, stamped now.
+    assert harness.spin_until(lambda: mpc.count_publishers('/clock') >= 0 and (
+        clock.publish(cv.clock_msg(t + 500_000_000)) or mpc.counters['safe_stance'] >= 1))
+    latest = cv.grf_from_msg(harness.received['grf'][-1]) if harness.spin_until(
+        lambda: len(harness.received['grf']) >= 2) else None
+    assert latest is not None and latest.t_ns == t + 500_000_000
+    np.testing.assert_allclose(latest.forces_world[0, :, 2], ROBOT.weight_n / 4.0)
