@@ -19,7 +19,7 @@ export MPLBACKEND := Agg
 
 OUT ?= out
 
-.PHONY: install demo test test-all bench lint clean
+.PHONY: install demo demo-srb test test-all bench bench-hardware bench-stack lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +31,12 @@ $(STAMP): $(BIN)/python setup.py
 
 install: $(STAMP)
 
+# The main job: the ROS 2 node stack closed loop in PyBullet (headless, lock-step trot).
 demo: install
+	$(BIN)/python -m srbmpc_ros.tools.stack_demo --duration 6
+
+# The paper's Sec. III-A scenarios in the single-rigid-body simulator (outputs in $(OUT)/).
+demo-srb: install
 	$(BIN)/python -m srbmpc_ros.tools.demo --out $(OUT)
 
 test: install
@@ -41,7 +46,17 @@ test-all: install
 	$(BIN)/python -m pytest test
 
 bench: install
-	$(BIN)/srbmpc_bench --horizons 7 10 16 20 --json $(OUT)/bench.json
+	mkdir -p $(OUT) && $(BIN)/srbmpc_bench --horizons 7 10 16 20 --json $(OUT)/bench.json
+
+bench-hardware: install
+	$(BIN)/srbmpc_bench_hardware
+
+bench-stack: install
+	$(BIN)/srbmpc_bench_stack
+
+lint: install
+	$(BIN)/python -m pip install --quiet ruff
+	$(BIN)/ruff check --select E,F,W,Q --line-length 99 srbmpc_ros test
 
 clean:
 	rm -rf build install log $(OUT) .pytest_cache

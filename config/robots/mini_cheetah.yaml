@@ -64,7 +64,7 @@ leg_controller:                    # chosen, as panther's scaled to the heavier 
   swing_kd_cartesian_nspm: [10.0, 10.0, 10.0]
   swing_joint_kp: 10.0             # N m/rad
   swing_joint_kd: 0.5              # N m s/rad
-  stance_joint_kd: 0.2             # N m s/rad
+  stance_joint_kd: 2.0             # N m s/rad: at 0.2 the robot cannot stand under torque control (roll diverges in 0.1 s); 1.0 still rolled
 estimator:                         # chosen, as panther's
   process_accel_density: 0.5        # m s^-2 / sqrt(Hz)
   process_position_density: 0.002   # m / sqrt(Hz)

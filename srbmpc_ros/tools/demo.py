@@ -1,6 +1,6 @@
-"""`make demo`: the main job. Runs the paper's scenarios in the single-rigid-body simulator
-(trot, bound, the flip under MPC and open loop) and prints what happened; with --stack, the
-ROS 2 node stack in PyBullet instead (when available)."""
+"""`make demo-srb`: the paper's scenarios in the single-rigid-body simulator (trot, bound,
+the flip under MPC and open loop), printing what happened; with --stack, the ROS 2 node stack
+in PyBullet instead (what `make demo` runs: srbmpc_ros.tools.stack_demo)."""
 import argparse
 import sys
 from pathlib import Path

@@ -91,15 +91,14 @@ def test_rise_from_crouch_balance_and_survive_a_lateral_push():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason='config/robots/mini_cheetah.yaml has leg_controller.stance_joint_kd '
-                   '0.2: the robot cannot even stand under torque control; with 2.0 this '
-                   'test passes (0.294 m/s over 20 s). Owned by the robot-model work.',
-                   strict=False)
 def test_mini_cheetah_trots_with_only_the_robot_changed():
+    """The same thresholds as panther's 20 s trot, estimator included."""
     _, s = _trot(robot='mini_cheetah', duration_s=20.0)
     print(s)
     _clean(s)
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
+    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
 
 
 def test_gait_switch_through_the_topics():
