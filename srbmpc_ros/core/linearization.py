@@ -24,7 +24,6 @@ import numpy as np
 
 from . import so3
 from .robot import RobotModel
-from .srb_dynamics import continuous_dynamics
 
 FORMULATIONS = ('vecR', 'eta')
 VECR_VARIANTS = ('exact', 'paper')
@@ -44,22 +43,79 @@ class LinearModel:
     dt_s: float
 
 
+# Closed-form block layouts (index arrays built once) instead of np.kron / np.vstack / hat().
+_K = np.array([(6 + 3 * i + k, 6 + 3 * j + k, 3 * j + i)
+               for i in range(3) for j in range(3) for k in range(3)]).T
+_KRON_W_ROWS, _KRON_W_COLS, _KRON_W_SRC = _K           # kron(hat(w)^T, I3) into J[6:15, 6:15]
+# J[6:15, 15:18] = -[R hat(e_0); R hat(e_1); R hat(e_2)]: entries sign * R[a, c]
+_RW = np.array([(6 + 3 * j + a, 15 + b, a, c, -sign)
+                for j, b, c, sign in ((0, 1, 2, 1), (0, 2, 1, -1), (1, 0, 2, -1),
+                                      (1, 2, 0, 1), (2, 0, 1, 1), (2, 1, 0, -1))
+                for a in range(3)]).T
+_RW_ROWS, _RW_COLS, _RW_A, _RW_C, _RW_SIGN = _RW
+# hat(r_i) of the four levers side by side (3, 12): entries sign * levers[i, c]
+_LH = np.array([(row, 3 * i + col, i, c, sign)
+                for i in range(4)
+                for row, col, c, sign in ((0, 1, 2, -1), (0, 2, 1, 1), (1, 0, 2, 1),
+                                          (1, 2, 0, -1), (2, 0, 1, -1), (2, 1, 0, 1))]).T
+_LH_ROWS, _LH_COLS, _LH_LEG, _LH_C, _LH_SIGN = _LH
+_ROBOT_CACHE = {}
+
+
+def _robot_constants(robot: RobotModel):
+    """(inertia, inverse inertia, B_v) of a robot, computed once per robot and inertia."""
+    key = id(robot)
+    inertia = robot.inertia_body
+    hit = _ROBOT_CACHE.get(key)
+    if hit is None or hit[0] is not robot or hit[1] != inertia.tobytes() \
+            or hit[2] != robot.mass_kg:
+        B_v = np.hstack([np.eye(3)] * 4) / robot.mass_kg
+        hit = (robot, inertia.tobytes(), robot.mass_kg, robot.inertia_inv, B_v)
+        if len(_ROBOT_CACHE) > 16:
+            _ROBOT_CACHE.clear()
+        _ROBOT_CACHE[key] = hit
+    return inertia, hit[3], hit[4]
+
+
+def _cross(a, b):
+    """Row-wise cross product of (k, 3) arrays (np.cross without its overhead)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _common_blocks(x_op, u_op, feet_world, robot):
-    """Blocks shared by both formulations (world-frame torque, input maps, w-row Jacobians)."""
+    """Blocks shared by both formulations (world-frame torque, input maps, w-row Jacobians,
+    and the continuous dynamics' v_dot and w_dot at the operating point)."""
     p, w = x_op[0:3], x_op[15:18]
-    R = so3.unvec(x_op[6:15])
+    R = x_op[6:15].reshape(3, 3, order='F')
     forces = np.asarray(u_op, dtype=float).reshape(4, 3)
     levers = np.asarray(feet_world, dtype=float).reshape(4, 3) - p
-    torque = np.cross(levers, forces).sum(axis=0)
-    inertia = robot.inertia_body
-    inertia_inv = robot.inertia_inv
+    torque = _cross(levers, forces).sum(axis=0)
+    inertia, inertia_inv, B_v = _robot_constants(robot)
     Iw = inertia @ w
-    D_w = inertia_inv @ (so3.hat(Iw) - so3.hat(w) @ inertia)          # d w_dot / d w
-    sum_u_hat = so3.hat(forces.sum(axis=0))
-    D_p = inertia_inv @ R.T @ sum_u_hat                                 # d w_dot / d p (eq. 14)
-    D_u = inertia_inv @ R.T @ np.hstack([so3.hat(r) for r in levers])  # eq. 18, a block row
-    B_v = np.hstack([np.eye(3)] * 4) / robot.mass_kg
-    return R, w, torque, D_w, D_p, D_u, B_v
+    hat_w = so3.hat(w)
+    D_w = inertia_inv @ (so3.hat(Iw) - hat_w @ inertia)                # d w_dot / d w
+    force = forces.sum(axis=0)
+    inv_RT = inertia_inv @ R.T
+    D_p = inv_RT @ so3.hat(force)                                       # d w_dot / d p (eq. 14)
+    lever_hats = np.zeros((3, 12))
+    lever_hats[_LH_ROWS, _LH_COLS] = _LH_SIGN * levers[_LH_LEG, _LH_C]
+    D_u = inv_RT @ lever_hats                                          # eq. 18, a block row
+    v_dot = force / robot.mass_kg
+    v_dot[2] -= robot.gravity_mps2
+    w_dot = np.linalg.solve(inertia, R.T @ torque - _cross(w[None], Iw[None])[0])
+    return R, w, hat_w, torque, inertia_inv, D_w, D_p, D_u, B_v, v_dot, w_dot
+
+
+def _discrete(J, Bc, dt_s):
+    """A = I + dt J (in place on J), B = dt Bc."""
+    J *= dt_s
+    J[np.diag_indices_from(J)] += 1.0
+    Bc *= dt_s
+    return J, Bc
 
 
 def linearize_vecr(x_op, u_op, feet_world, robot: RobotModel, dt_s: float,
@@ -68,47 +124,48 @@ def linearize_vecr(x_op, u_op, feet_world, robot: RobotModel, dt_s: float,
     if variant not in VECR_VARIANTS:
         raise ValueError(f'vecR variant must be one of {VECR_VARIANTS}, got {variant!r}')
     x_op = np.asarray(x_op, dtype=float)
-    R, w, torque, D_w, D_p, D_u, B_v = _common_blocks(x_op, u_op, feet_world, robot)
+    R, w, hat_w, torque, inertia_inv, D_w, D_p, D_u, B_v, v_dot, w_dot = \
+        _common_blocks(x_op, u_op, feet_world, robot)
     J = np.zeros((18, 18))
     J[0:3, 3:6] = np.eye(3)
     # vec(R hat(w)): d/dvec(R) = hat(w)^T (x) I; d/dw: column j is -R hat(e_j).
-    J[6:15, 6:15] = np.kron(so3.hat(w).T, np.eye(3))
-    J[6:15, 15:18] = -np.vstack([R @ so3.hat(e) for e in np.eye(3)])
+    J[_KRON_W_ROWS, _KRON_W_COLS] = hat_w.ravel()[_KRON_W_SRC]
+    J[_RW_ROWS, _RW_COLS] = _RW_SIGN * R[_RW_A, _RW_C]
     # w_dot = I^-1 (R^T tau - w x I w): d(R^T tau)/dvec(R) = I (x) tau^T.
-    D_R = robot.inertia_inv @ np.kron(np.eye(3), torque)
+    D_R = (inertia_inv[:, :, None] * torque).reshape(3, 9)
     if variant == 'paper':
-        D_R = D_R - D_w @ np.kron(np.eye(3), R @ w)
+        D_R = D_R - (D_w[:, :, None] * (R @ w)).reshape(3, 9)
     J[15:18, 0:3] = D_p
     J[15:18, 6:15] = D_R
     J[15:18, 15:18] = D_w
     Bc = np.zeros((18, 12))
     Bc[3:6] = B_v
     Bc[15:18] = D_u
-    A = np.eye(18) + dt_s * J
-    B = dt_s * Bc
-    x_next = x_op + dt_s * continuous_dynamics(x_op, u_op, feet_world, robot)
+    xdot = np.concatenate([x_op[3:6], v_dot, (R @ hat_w).ravel(order='F'), w_dot])
+    x_next = x_op + dt_s * xdot
+    A, B = _discrete(J, Bc, dt_s)
     return LinearModel('vecR', A, B, x_next - A @ x_op, x_op, np.asarray(u_op, float), dt_s)
 
 
 def linearize_eta(x_op, u_op, feet_world, robot: RobotModel, dt_s: float) -> LinearModel:
     """The 12-state error-state linearization; its x_op is [p, v, 0, w]."""
     x_op = np.asarray(x_op, dtype=float)
-    R, w, torque, D_w, D_p, D_u, B_v = _common_blocks(x_op, u_op, feet_world, robot)
+    R, w, hat_w, torque, inertia_inv, D_w, D_p, D_u, B_v, v_dot, w_dot = \
+        _common_blocks(x_op, u_op, feet_world, robot)
     J = np.zeros((12, 12))
     J[0:3, 3:6] = np.eye(3)
-    J[6:9, 6:9] = -0.5 * so3.hat(w)
+    J[6:9, 6:9] = -0.5 * hat_w
     J[6:9, 9:12] = np.eye(3)
     J[9:12, 0:3] = D_p
-    J[9:12, 6:9] = robot.inertia_inv @ so3.hat(R.T @ torque)  # R^T = exp(-eta) R_op^T
+    J[9:12, 6:9] = inertia_inv @ so3.hat(R.T @ torque)  # R^T = exp(-eta) R_op^T
     J[9:12, 9:12] = D_w
     Bc = np.zeros((12, 12))
     Bc[3:6] = B_v
     Bc[9:12] = D_u
-    A = np.eye(12) + dt_s * J
-    B = dt_s * Bc
-    xdot = continuous_dynamics(x_op, u_op, feet_world, robot)
     x_op_eta = np.concatenate([x_op[0:6], np.zeros(3), w])
-    x_next = np.concatenate([x_op[0:6] + dt_s * xdot[0:6], dt_s * w, w + dt_s * xdot[15:18]])
+    x_next = np.concatenate([x_op[0:3] + dt_s * x_op[3:6], x_op[3:6] + dt_s * v_dot,
+                             dt_s * w, w + dt_s * w_dot])
+    A, B = _discrete(J, Bc, dt_s)
     return LinearModel('eta', A, B, x_next - A @ x_op_eta, x_op_eta, np.asarray(u_op, float),
                        dt_s)
 

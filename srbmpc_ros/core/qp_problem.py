@@ -24,11 +24,15 @@ ROWS_PER_FOOT = 6
 NUM_FEET = 4
 M = 12
 INF = np.inf
+_PINNED_ROWS = np.array([True, False, True, False, True, False])  # swing: rows as equalities
 
 
 @dataclass(frozen=True)
 class OsqpSettings:
-    """OSQP settings (chosen by measurement, see the benchmark)."""
+    """OSQP settings, chosen by measurement (docs/benchmark.md). eps 1e-5 with polishing:
+    eps 1e-4 doubles the first-GRF error (0.05 N), eps 1e-6 costs 20 % more time and fails
+    (status 2 after 20000 iterations) on a tick of the stand_push scenario; rho, adaptive rho,
+    check_termination and scaling changed the time by less than the machine's noise."""
 
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
@@ -40,17 +44,38 @@ class OsqpSettings:
     scaling: int = 10
 
 
+def _cross(a, b):
+    """Cross product of 3-vectors (np.cross's formula without its overhead)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+_ROWS_CACHE = {}
+_ROWS_CACHE_SIZE = 64
+
+
 def contact_rows(normals_world: np.ndarray, mu: float) -> np.ndarray:
-    """(4, 6, 3): per foot the 6 constraint rows acting on its world-frame force."""
+    """(4, 6, 3): per foot the 6 constraint rows acting on its world-frame force.
+
+    The ground normals rarely change between ticks: results are cached by (normals, mu)
+    and a fresh copy is returned."""
+    normals = np.asarray(normals_world, dtype=float).reshape(4, 3)
+    key = (normals.tobytes(), float(mu))
+    cached = _ROWS_CACHE.get(key)
+    if cached is not None:
+        return cached.copy()
     rows = np.empty((NUM_FEET, ROWS_PER_FOOT, 3))
-    for i, n in enumerate(np.asarray(normals_world, dtype=float).reshape(4, 3)):
+    for i, n in enumerate(normals):
         n = n / np.linalg.norm(n)
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = np.cross(n, np.cross(helper, n))
+        t1 = _cross(n, _cross(helper, n))
         t1 /= np.linalg.norm(t1)
-        t2 = np.cross(n, t1)
+        t2 = _cross(n, t1)
         rows[i] = [t1 - mu * n, -t1 - mu * n, t2 - mu * n, -t2 - mu * n, n, -n]
-    return rows
+    if len(_ROWS_CACHE) >= _ROWS_CACHE_SIZE:
+        _ROWS_CACHE.clear()
+    _ROWS_CACHE[key] = rows
+    return rows.copy()
 
 
 class SparseMpcQp:
@@ -138,7 +163,12 @@ class SparseMpcQp:
 
     def set_bounds(self, c: np.ndarray, rows_per_foot: np.ndarray, u_op: np.ndarray,
                    f_min: np.ndarray, f_max: np.ndarray) -> None:
-        """c: (n,) affine term; f_min, f_max: (N, 4) normal-force bounds per step and foot."""
+        """c: (n,) affine term; f_min, f_max: (N, 4) normal-force bounds per step and foot.
+
+        A swing foot step (f_min = f_max = 0) pins u = 0; its six rows written as such are
+        degenerate (six active rows on three variables) and make OSQP's polishing fail on
+        every tick. The same set u = 0 is written as three equalities, rows 0, 2 and 4
+        ((t1 - mu n).u = (t2 - mu n).u = n.u = 0), with rows 1, 3 and 5 left free."""
         N, n = self.N, self.n
         self.lower[:N * n] = np.tile(c, N)
         self.upper[:N * n] = self.lower[:N * n]
@@ -147,6 +177,13 @@ class SparseMpcQp:
         upper[:, :, :4] = -base[None, :, :4]
         upper[:, :, 4] = f_max - base[None, :, 4]
         upper[:, :, 5] = -f_min - base[None, :, 5]
+        lower = np.full((N, NUM_FEET, ROWS_PER_FOOT), -INF)
+        swing = (f_max == 0.0) & (f_min == 0.0)
+        if swing.any():
+            pinned = upper[swing]
+            lower[swing] = np.where(_PINNED_ROWS, pinned, -INF)
+            upper[swing] = np.where(_PINNED_ROWS, pinned, INF)
+        self.lower[N * n:] = lower.ravel()
         self.upper[N * n:] = upper.ravel()
 
     # -- solve --------------------------------------------------------------------------------
