@@ -53,6 +53,7 @@ setup(
         'numpy>=1.24',
         'scipy>=1.10',
         'osqp>=0.6.3',
+        'daqp>=0.11',       # the default QP solver (docs/benchmark.md); osqp stays supported
         'pybullet>=3.2.5',
         'python-can>=4.3',
         'pyyaml>=6',
@@ -65,12 +66,10 @@ setup(
             'ros-jazzy-rclpy[fastrtps]==7.1.6',
             'ros-jazzy-common-interfaces==5.3.6',
         ],
-        'fast': ['daqp>=0.5'],
         'trajopt': ['casadi>=3.6'],
         'dev': [
             'pytest>=7',
             'pytest-timeout>=2.1',
-            'daqp>=0.5',
             'casadi>=3.6',
             'colcon-common-extensions',
         ],

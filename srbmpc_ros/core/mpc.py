@@ -36,7 +36,8 @@ class MpcSettings:
     fz_max_factor: float = 3.0     # f_n <= factor * m g / (number of stance feet) ...
     fz_max_n: Optional[float] = None   # ... or, when set, this fixed bound per foot (N)
     fz_min_n: float = 0.0
-    solver: str = 'osqp'           # 'osqp' (sparse, qp_problem) or 'daqp' (condensed_qp)
+    solver: str = 'daqp'           # 'daqp' (condensed, dense active set; the default by
+    #                                measurement, docs/benchmark.md) or 'osqp' (sparse)
     osqp: OsqpSettings = field(default_factory=OsqpSettings)
 
     def __post_init__(self):
