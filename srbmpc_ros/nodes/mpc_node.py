@@ -43,7 +43,8 @@ class MpcNode(StackNode):
         self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
         self.names = joint_names()
         self.settings = MpcSettings(horizon=p['horizon'], dt_s=p['dt_s'],
-                                    formulation=p['formulation'], mu=p['mu'],
+                                    formulation=p['formulation'], solver=p['solver'],
+                                    mu=p['mu'],
                                     fz_max_factor=p['fz_max_factor'])
         self.weights = load_weights(p['weights'])
         for key, value in p.items():

@@ -150,6 +150,8 @@ MPC = (
     Param('horizon', INTEGER, 7, 'MPC horizon (steps); changes the QP structure', (2, 50)),
     Param('dt_s', DOUBLE, 0.02, 'MPC step (s), also its tick period', (0.002, 0.1)),
     Param('formulation', STRING, 'vecR', 'linearization', choices=('vecR', 'eta')),
+    Param('solver', STRING, 'daqp', 'QP solver: daqp (condensed, the default) or osqp (sparse)',
+          choices=('daqp', 'osqp')),
     Param('weights', STRING, 'trot', 'initial weight preset (config/weights/<name>.yaml)'),
     Param('mu', DOUBLE, 0.6, 'friction coefficient of the QP', (0.05, 3.0)),
     Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0)),
