@@ -57,7 +57,8 @@ def weights_from_dict(data: dict, name: str = 'custom') -> MpcWeights:
     inputs = _three(data['input'], f'{name}.input')
     if np.any(inputs <= 0):
         raise ConfigError(f'weights {name!r}: input weights must be > 0 (strictly convex QP)')
-    return MpcWeights(stage=stage, terminal=terminal, input=inputs, name=str(data.get('name', name)))
+    return MpcWeights(stage=stage, terminal=terminal, input=inputs,
+                      name=str(data.get('name', name)))
 
 
 def load_weights(name_or_path: str) -> MpcWeights:

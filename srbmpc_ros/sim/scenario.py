@@ -107,7 +107,8 @@ def scenario_from_dict(data: dict, source: str = '<dict>') -> Scenario:
     _require(controller in ('mpc', 'open_loop'),
              f"controller must be 'mpc' or 'open_loop', got {controller!r}", source)
     reference = data.get('reference', 'gait')
-    _require(reference in ('gait', 'flip'), f"reference must be 'gait' or 'flip', got {reference!r}", source)
+    _require(reference in ('gait', 'flip'),
+             f"reference must be 'gait' or 'flip', got {reference!r}", source)
     weights = data.get('weights', 'trot')
     weights = (weights_from_dict(weights, f'{source}:weights') if isinstance(weights, dict)
                else load_weights(str(weights)))

@@ -200,7 +200,7 @@ def _casadi_rk4(ca, f, dt):
 
 
 def landing_feet(p_touchdown, robot):
-    """Landing feet: under the hips of the touchdown pose Rz(pi), on z = 0 (works on casadi too)."""
+    """Landing feet: under the hips of the touchdown pose Rz(pi), on z = 0 (casadi too)."""
     R_land = so3.rot_z(np.pi)
     hips = robot.hip_positions_body @ R_land.T
     return [[p_touchdown[0] + hips[i, 0], p_touchdown[1] + hips[i, 1], 0.0]

@@ -114,7 +114,8 @@ def test_paper_variant_differs_by_the_predicted_w_squared_term():
         exact = linearize_vecr(x, u, feet, ROBOT, DT, 'exact')
         paper = linearize_vecr(x, u, feet, ROBOT, DT, 'paper')
         w = x[15:18]
-        D_w = ROBOT.inertia_inv @ (so3.hat(ROBOT.inertia_body @ w) - so3.hat(w) @ ROBOT.inertia_body)
+        inertia = ROBOT.inertia_body
+        D_w = ROBOT.inertia_inv @ (so3.hat(inertia @ w) - so3.hat(w) @ inertia)
         for axis in range(3):
             t = tangent_vector(x, 6 + axis)
             difference = (paper.A - exact.A) @ t

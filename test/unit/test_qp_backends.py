@@ -184,7 +184,7 @@ def test_warm_start_reduces_osqp_iterations(segments):
 @pytest.mark.parametrize('backend', BACKENDS)
 def test_infeasible_qp_returns_a_failure_status(solved, backend):
     args, _z, controller = solved[(backend, 'vecR')][3]
-    f_min, f_max = args[8], args[9]
+    f_max = args[9]
     bad = list(args)
     bad[8] = np.where(f_max > 0, f_max + 10.0, 0.0)            # f_min > f_max on stance feet
     z, status, _iterations = controller.qp.solve_tick(*bad)
