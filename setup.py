@@ -35,6 +35,7 @@ CONSOLE_SCRIPTS = [
     'srbmpc_bench_hardware = srbmpc_ros.tools.bench_hardware:main',
     'srbmpc_bench_stack = srbmpc_ros.tools.bench_stack:main',
     'srbmpc_stack_demo = srbmpc_ros.tools.stack_demo:main',
+    'srbmpc_hil_demo = srbmpc_ros.tools.hil_demo:main',
 ]
 
 setup(

@@ -3,6 +3,9 @@
 `ros2 run srbmpc_ros bringup --ros-args -p backend:=sim -p robot:=panther`. backend sim:
 sim_node (PyBullet); hardware: hardware_interface_node (CAN; imported only then). The other
 nodes are the same either way. Global `-p name:=value` arguments reach every node.
+Hardware-in-the-loop rehearsal: `-p backend:=hardware -p hil:=true [-p hil_rate_hz:=500]
+[-p protocol:=mit]`: the hardware node on emulated drives over the in-process virtual CAN bus,
+whose motors are the joints of the PyBullet robot of nodes/hil_plant.py (lock-step on sim time).
 """
 import sys
 from typing import List, Optional
@@ -20,7 +23,8 @@ class Stack:
     """The nodes of one process. overrides: {node name: [Parameter, ...]} (tests, demos)."""
 
     def __init__(self, backend: str = 'sim', robot: str = 'panther', context=None,
-                 overrides: Optional[dict] = None, common: Optional[List[Parameter]] = None):
+                 overrides: Optional[dict] = None, common: Optional[List[Parameter]] = None,
+                 hil: bool = False, hil_rate_hz: float = 1000.0):
         from .gait_scheduler_node import GaitSchedulerNode
         from .leg_controller_node import LegControllerNode
         from .mpc_node import MpcNode
@@ -32,15 +36,27 @@ class Stack:
             return cls(context=context, parameter_overrides=[*common, *overrides.get(name, [])])
 
         self.nodes = []
+        self.plant = None             # hil: the PyBullet plant driving the CAN cycle
         try:
+            if hil and backend != 'hardware':
+                raise ConfigError("hil needs backend 'hardware'")
             if backend == 'sim':
                 from .sim_node import SimNode
                 self.backend = make(SimNode, 'sim_node')
             elif backend == 'hardware':
                 from .hardware_interface_node import HardwareInterfaceNode
+                hardware, wiring = overrides.get('hardware', []), {}
+                if hil:
+                    from .hil_plant import HilPlantNode, hil_hardware_parameters
+                    self.plant = make(HilPlantNode, 'hil_plant')
+                    self.nodes.append(self.plant)
+                    hardware = [*hil_hardware_parameters(hil_rate_hz), *hardware]
+                    wiring = dict(motor_factory=self.plant.motor_for_joint,
+                                  clock=self.plant.hw_time_s)
                 self.backend = HardwareInterfaceNode(
-                    context=context, parameter_overrides=[*common,
-                                                          *overrides.get('hardware', [])])
+                    context=context, parameter_overrides=[*common, *hardware], **wiring)
+                if hil:
+                    self.plant.attach(self.backend)
             else:
                 raise ConfigError(f"backend must be 'sim' or 'hardware', got {backend!r}")
             self.nodes.append(self.backend)
@@ -68,9 +84,11 @@ def main(args=None) -> int:
     try:
         settings = Node('bringup')
         values = parameters.declare(settings, parameters.BRINGUP)
+        hil = settings.declare_parameter('hil', False).value
+        hil_rate_hz = float(settings.declare_parameter('hil_rate_hz', 1000.0).value)
         settings.destroy_node()
         try:
-            stack = Stack(values['backend'], values['robot'])
+            stack = Stack(values['backend'], values['robot'], hil=hil, hil_rate_hz=hil_rate_hz)
         except SrbMpcError as err:   # a bad parameter, or no CAN bus for backend:=hardware
             print(f'bringup: cannot start: {err}', file=sys.stderr)
             return 2

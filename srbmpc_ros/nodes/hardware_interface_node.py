@@ -6,11 +6,15 @@ targets), `estop` (std_msgs/Bool, reliable + transient local, latched until rese
 `imu/data` (sensor_msgs/Imu from the IMU driver, for the tilt limit); pub `joint_states`
 (sensor_msgs/JointState, stamped, joint side rad, rad/s, N m), `diagnostics`
 (diagnostic_msgs/DiagnosticArray). Services `~/enable`, `~/disable`, `~/reset`
-(std_srvs/Trigger). The control cycle runs in its own thread at rate_hz on the wall clock.
+(std_srvs/Trigger). The control cycle runs in its own thread at rate_hz on the wall clock,
+or, with `lockstep` (hardware-in-the-loop rehearsal, nodes/hil_plant.py), whenever the
+simulator calls `lockstep_cycle(t_s)` on its clock.
 """
+import dataclasses
 import json
 import sys
-from typing import Optional
+import time
+from typing import Callable, Optional
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -58,20 +62,32 @@ PARAMETERS = (
     ('diagnostics_period_s', _D, 1.0, 'diagnostics publication period (s)', (0.05, 10.0)),
     ('emulate_drives', _B, False, 'run the drive emulators in this process (interface '
      "'virtual' only): a rehearsal without hardware", None),
+    ('lockstep', _B, False, 'the CAN cycle is driven by lockstep_cycle() calls on a simulator '
+     'clock (needs emulate_drives): no cycle thread, joint_states stamped by the caller', None),
 )
+#: lockstep: the emulated drives consume the master heartbeat on the wall clock while the
+#: host pauses for the stack between cycles; their consumer timeout is widened to this (s).
+LOCKSTEP_DRIVE_CONSUMER_TIMEOUT_S = 60.0
 
 
 class HardwareInterfaceNode(Node):
     """See the module docstring. Raises ConfigError / HardwareError from the constructor
     when the configuration is invalid or a CAN interface is missing."""
 
-    def __init__(self, **node_kwargs):
+    def __init__(self, motor_factory: Optional[Callable] = None,
+                 clock: Optional[Callable[[], float]] = None, **node_kwargs):
+        """motor_factory(joint) -> motor model of the emulated drives (default SimpleMotor);
+        clock: the interface's clock in s (default time.monotonic; lockstep: the simulator's).
+        """
         super().__init__('hardware_interface', **node_kwargs)
         self.emulated: Optional[EmulatedRobot] = None
         self.hardware: Optional[HardwareInterface] = None
         self.runner: Optional[CycleRunner] = None
+        #: lockstep: called with (joint_commands stamp ns, accepted) after each command
+        self.command_listener: Optional[Callable[[int, bool], None]] = None
+        self._last_state: Optional[JointState] = None
         try:
-            self._setup()
+            self._setup(motor_factory, clock)
         except (ConfigError, HardwareError):
             self._teardown()
             raise
@@ -89,7 +105,7 @@ class HardwareInterfaceNode(Node):
                 raise ConfigError(f'parameter {name}: {err}') from err
         return values
 
-    def _setup(self) -> None:
+    def _setup(self, motor_factory, clock) -> None:
         p = self._declare()
         if p['protocol'] not in PROTOCOLS:
             raise ConfigError(f"parameter protocol must be one of {PROTOCOLS}, got "
@@ -101,6 +117,12 @@ class HardwareInterfaceNode(Node):
             raise ConfigError(f"{path} is a {config.protocol} configuration, parameter "
                               f"protocol is {p['protocol']!r}")
         config = config.with_buses(p['channels'])
+        self.lockstep = p['lockstep']
+        if self.lockstep:
+            if not p['emulate_drives']:
+                raise ConfigError('lockstep needs emulate_drives (a simulator owns the time)')
+            config = dataclasses.replace(config, drive_consumer_timeout_s=max(
+                config.drive_consumer_timeout_s, LOCKSTEP_DRIVE_CONSUMER_TIMEOUT_S))
         settings = InterfaceSettings(
             rate_hz=p['rate_hz'], command_timeout_s=p['command_timeout_s'],
             damping_hold_s=p['damping_hold_s'], enable_timeout_s=p['enable_timeout_s'],
@@ -109,16 +131,18 @@ class HardwareInterfaceNode(Node):
         if p['emulate_drives']:
             if p['interface'] != 'virtual':
                 raise ConfigError("emulate_drives needs interface 'virtual' (in-process bus)")
-            self.emulated = EmulatedRobot(config)
+            self.emulated = EmulatedRobot(config, motor_factory=motor_factory)
         robot = load_robot(p['robot'])
         self.hardware = HardwareInterface.open(config, p['interface'], settings,
+                                               clock=clock or time.monotonic,
                                                robot_joints=robot.description.get('joints'))
         self.hardware.start()
         for channel, load in self.hardware.bus_loads.items():
             self.get_logger().info(f'{channel}: worst-case bus load {100 * load:.1f} % at '
                                    f'{p["rate_hz"]:g} Hz')
-        self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'])
-        self.runner.start()
+        if not self.lockstep:
+            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'])
+            self.runner.start()
         self._enable_timeout_s = p['enable_timeout_s']
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
@@ -133,7 +157,8 @@ class HardwareInterfaceNode(Node):
         self.create_service(Trigger, '~/enable', self._on_enable)
         self.create_service(Trigger, '~/disable', self._on_disable)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self.create_timer(1.0 / p['publish_rate_hz'], self._publish_state)
+        if not self.lockstep:
+            self.create_timer(1.0 / p['publish_rate_hz'], self._publish_state)
         self.create_timer(p['diagnostics_period_s'], self._publish_diagnostics)
 
     # --- callbacks -------------------------------------------------------------------------
@@ -143,6 +168,9 @@ class HardwareInterfaceNode(Node):
         if not ok:
             self.get_logger().warning(f'joint command rejected: {reason}',
                                       throttle_duration_sec=1.0)
+        if self.command_listener is not None:
+            stamp = msg.header.stamp
+            self.command_listener(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), ok)
 
     def _on_estop(self, msg: Bool) -> None:
         self.hardware.set_estop(msg.data)
@@ -175,14 +203,30 @@ class HardwareInterfaceNode(Node):
         response.success, response.message = ok, message
         return response
 
-    def _publish_state(self) -> None:
+    def lockstep_cycle(self, t_s: float, stamp=None, timeout_s: float = 1.0) -> bool:
+        """lockstep: one CAN cycle at t_s (interface clock), then wait (wall clock, up to
+        timeout_s) for every drive's answer; with `stamp` (builtin_interfaces/Time) publish
+        the joint_states read in this cycle with that stamp. False: an answer is missing."""
+        self.hardware.cycle(t_s)
+        answered = self.hardware.wait_feedback(timeout_s)
+        if stamp is not None:
+            self._publish_state(stamp)
+        return answered
+
+    def republish_state(self) -> None:
+        """Publish the last joint_states again (lock-step resend for late subscribers)."""
+        if self._last_state is not None:
+            self._state_pub.publish(self._last_state)
+
+    def _publish_state(self, stamp=None) -> None:
         sample = self.hardware.read()
         msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         msg.name = list(sample.names)
         msg.position = sample.q_rad.tolist()
         msg.velocity = sample.qd_radps.tolist()
         msg.effort = sample.tau_nm.tolist()
+        self._last_state = msg
         self._state_pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:

@@ -1,0 +1,296 @@
+"""hil_plant: the PyBullet robot as the *motors* of the emulated CAN drives (hardware-in-the-loop
+rehearsal, issue 5 item 4).
+
+In `bringup` with `backend:=hardware -p hil:=true` this node replaces sim_node. It owns the
+PyBulletWorld and publishes imu/data, /clock and ground_truth/odom as sim_node does, but the
+joints go through the CAN path: each emulated drive's motor is an ExternalMotor reading the
+PyBullet joint (through the hardware config's sign, gear ratio and offset) and reporting the
+torque the drive applies, and joint_states come from hardware_interface_node (lockstep mode),
+decoded from the drives' CAN frames.
+
+Lock-step on sim time, one CAN cycle per control period T = 1 / rate_hz of the hardware node
+(`physics_dt_s` steps each), at t_k = k T:
+    1. hardware node: one cycle at t_k (RPDO/MIT command + SYNC), wait for every drive's
+       answer, publish joint_states stamped t_k (the feedback read in this cycle);
+    2. publish imu/data and /clock stamped t_k;
+    3. step the physics to t_{k+1} with the torques the drives applied at this cycle;
+    4. wait until the hardware node has received joint_commands stamped t_k, then k + 1.
+As on the drives, feedback is one CAN cycle old when read (sampled at the previous SYNC) and a
+command is applied from the cycle after its arrival. A missing drive answer or a command that
+does not come within `lockstep_timeout_s` (wall) is counted (`cycle_timeouts`, `timeouts`) and
+the cycle goes on; the hardware node's own safety logic handles the command gap.
+
+Before t = 0 the plant runs `preroll_cycles` CAN cycles with the physics frozen (the robot held
+at its start pose, at rest) and enables the drives there; the interface clock is sim time +
+the preroll duration. Raises HardwareError if the drives are not enabled by then.
+"""
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+
+from ..core.joint_command import JointCommand
+from ..errors import ConfigError, HardwareError
+from ..hardware.emulators import external_motor_for_joint
+from ..hardware.motor_models import ExternalMotor
+from ..hardware.safety import RobotState
+from ..sim.pybullet_world import ImuNoise, PyBulletWorld
+from . import conversions as cv
+from . import parameters
+from .node_base import CLOCK_QOS, RELIABLE, StackNode
+
+P = parameters.Param
+#: sim_node's rows that mean the same here, plus the plant's own.
+_SIM_ROWS = ('robot', 'physics_dt_s', 'ground_truth_period_steps', 'slope_rad', 'friction',
+             'start', 'crouch_height_fraction', 'seed', 'imu_orientation_noise_deg',
+             'imu_gyro_noise_radps', 'imu_accel_noise_mps2', 'imu_orientation_bias_deg',
+             'imu_gyro_bias_radps', 'imu_accel_bias_mps2', 'lockstep_timeout_s',
+             'startup_timeout_s', 'resend_period_s', 'stop_after_s', 'diagnostics_period_s')
+TABLE = (*[row for row in parameters.SIM if row.name in _SIM_ROWS],
+         P('preroll_cycles', parameters.INTEGER, 40, 'CAN cycles before t = 0 (physics frozen) '
+           'in which the drives are brought to operation enabled', (10, 10000)),
+         P('enable_at_cycle', parameters.INTEGER, 5, 'preroll cycle at which ~/enable is '
+           'requested (the drives need fresh feedback first)', (2, 1000)),
+         P('feedback_timeout_s', parameters.DOUBLE, 1.0, 'wall seconds a CAN cycle waits for '
+           "every drive's answer before going on (counted in cycle_timeouts)", (0.001, 60.0)))
+
+
+def hil_hardware_parameters(rate_hz: float = 1000.0) -> list:
+    """The hardware node's parameters in the rehearsal: emulated drives on the in-process
+    virtual bus, cycle driven by the plant."""
+    from rclpy.parameter import Parameter
+    return [Parameter('emulate_drives', Parameter.Type.BOOL, True),
+            Parameter('interface', Parameter.Type.STRING, 'virtual'),
+            Parameter('lockstep', Parameter.Type.BOOL, True),
+            Parameter('rate_hz', Parameter.Type.DOUBLE, float(rate_hz))]
+
+
+class HilPlantNode(StackNode):
+    """See the module docstring. Build it, build the hardware node with
+    `motor_factory=plant.motor_for_joint, clock=plant.hw_time_s`, then `attach(node)`."""
+
+    TABLE = TABLE
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('hil_plant', **kwargs)
+        p = self.params
+        noise = ImuNoise(float(np.deg2rad(p['imu_orientation_noise_deg'])),
+                         p['imu_gyro_noise_radps'], p['imu_accel_noise_mps2'],
+                         tuple(np.deg2rad(p['imu_orientation_bias_deg'])),
+                         tuple(p['imu_gyro_bias_radps']), tuple(p['imu_accel_bias_mps2']))
+        self.world = PyBulletWorld(p['robot'], dt_s=p['physics_dt_s'], slope_rad=p['slope_rad'],
+                                   friction=p['friction'], seed=p['seed'], imu_noise=noise)
+        if p['start'] == 'crouch':
+            self.world.reset_crouched(p['crouch_height_fraction'])
+        self.names = list(self.world.joints.names)
+        self.dt_ns = cv.seconds_to_ns(p['physics_dt_s'])
+        self.step_index = 0
+        # The drives' view of the joints: written by this thread between cycles only, read
+        # and written by the emulator threads while a cycle is in flight.
+        self._q = np.zeros(len(self.names))
+        self._qd = np.zeros(len(self.names))
+        self._tau = np.zeros(len(self.names))
+        self._cache_joints()
+        self.hw_node = None
+        self.steps_per_cycle = 1
+        self.preroll_s = 0.0
+        self._hw_t_s = 0.0
+        self._ready = False
+        self._published_ns: Optional[int] = None
+        self._answered: set = set()
+        self._first_answer = False
+        self._last_msgs: List = []
+        self._wait_start = self._last_send = time.monotonic()
+        self.cycle_wall_s: List[float] = []
+        self.counters.update(steps=0, cycles=0, cycle_timeouts=0, resends=0,
+                             commands_rejected=0)
+        self.pub_imu = self.create_publisher(Imu, 'imu/data', RELIABLE)
+        self.pub_truth = self.create_publisher(Odometry, 'ground_truth/odom', RELIABLE)
+        self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
+        self._start_timer = self.create_timer(0.05, self._start, clock=self.wall_clock)
+
+    def _on_parameters(self, changes) -> SetParametersResult:
+        """Live rows (stop_after_s, lockstep_timeout_s): take the new value (ROS has already
+        enforced the ranges and read-only flags)."""
+        for change in changes:
+            if change.name in self.params:
+                self.params[change.name] = change.value
+        return SetParametersResult(successful=True)
+
+    # ---- wiring --------------------------------------------------------------------------
+    @property
+    def t_ns(self) -> int:
+        """Physics time (ns)."""
+        return self.step_index * self.dt_ns
+
+    def hw_time_s(self) -> float:
+        """The hardware interface's clock: sim time + the preroll (s)."""
+        return self._hw_t_s
+
+    def motor_for_joint(self, joint) -> ExternalMotor:
+        """Motor model of the emulated drive of `joint` (a JointConfig): the PyBullet joint."""
+        if joint.name not in self.names:
+            raise ConfigError(f'hardware joint {joint.name!r} is not a joint of robot '
+                              f'{self.params["robot"]!r} ({self.names})')
+        j = self.names.index(joint.name)
+
+        def state():
+            return float(self._q[j]), float(self._qd[j])
+
+        def apply(tau_joint_nm: float) -> None:
+            self._tau[j] = tau_joint_nm
+        return external_motor_for_joint(joint, state, apply)
+
+    def attach(self, hw_node) -> None:
+        """Drive `hw_node` (a HardwareInterfaceNode in lockstep mode) from this plant."""
+        if not getattr(hw_node, 'lockstep', False):
+            raise ConfigError('hil_plant needs the hardware node in lockstep mode')
+        rate_hz = float(hw_node.get_parameter('rate_hz').value)
+        steps = (1.0 / rate_hz) / self.params['physics_dt_s']
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise ConfigError(f'the CAN period 1/{rate_hz:g} Hz must be a whole number of '
+                              f'physics steps of {self.params["physics_dt_s"]:g} s')
+        self.steps_per_cycle = int(round(steps))
+        self.preroll_s = self.params['preroll_cycles'] * self.steps_per_cycle * \
+            self.params['physics_dt_s']
+        self.hw_node = hw_node
+        hw_node.command_listener = self.on_command
+
+    def close(self) -> None:
+        self.world.close()
+
+    # ---- start: preroll and enable -------------------------------------------------------
+    def _start(self) -> None:
+        self._start_timer.cancel()
+        if self.hw_node is None:
+            raise HardwareError('hil_plant started without a hardware node (attach() it)')
+        hw, p = self.hw_node.hardware, self.params
+        period_s = self.steps_per_cycle * p['physics_dt_s']
+        for i in range(p['preroll_cycles']):
+            self._hw_t_s = i * period_s
+            if not self.hw_node.lockstep_cycle(self._hw_t_s, None, p['feedback_timeout_s']):
+                self.count('cycle_timeouts')
+            if i == p['enable_at_cycle']:
+                ok, message = hw.enable(self._hw_t_s)
+                if not ok:
+                    raise HardwareError(f'hil_plant: the drives refused to enable: {message}')
+        if hw.state is not RobotState.ENABLED:
+            raise HardwareError(f'hil_plant: drives not enabled after {p["preroll_cycles"]} '
+                                f'preroll cycles: {hw.state.value} ({hw.safety.reason})')
+        self._tau[:] = 0.0
+        self._ready = True
+        self.get_logger().info(f'drives enabled ({hw.config.protocol}, '
+                               f'{1.0 / period_s:g} Hz); lock-step from t = 0')
+        self.advance()
+
+    # ---- lock-step -----------------------------------------------------------------------
+    def on_command(self, stamp_ns: int, accepted: bool) -> None:
+        """The hardware node received joint_commands stamped stamp_ns."""
+        if not accepted:
+            self.count('commands_rejected')
+        if self._published_ns is not None and stamp_ns >= self._published_ns:
+            self._answered.add(stamp_ns)
+        self.advance()
+
+    def advance(self) -> None:
+        """Run cycles while the command answering the last published step is in."""
+        while self._ready and not self._paused():
+            if self._published_ns is not None:
+                if self._published_ns not in self._answered:
+                    return
+                self._first_answer = True
+            self._exchange()
+
+    def watchdog(self) -> None:
+        if not self._ready or self._published_ns is None or self._paused():
+            return
+        waited = time.monotonic() - self._wait_start
+        limit = self.params['lockstep_timeout_s'] if self._first_answer else \
+            self.params['startup_timeout_s']
+        if waited > limit:
+            self.count('timeouts')
+            self.warn_throttled('timeout', f'lock-step: no joint command for t = '
+                                f'{self._published_ns / 1e9:.3f} s after {waited:.2f} s; '
+                                f'cycling on (the hardware node keeps its last command)')
+            self._exchange()
+        elif time.monotonic() - self._last_send > self.params['resend_period_s']:
+            self.count('resends')
+            self.hw_node.republish_state()
+            for publisher, msg in self._last_msgs:
+                publisher.publish(msg)
+            self._last_send = time.monotonic()
+
+    def _paused(self) -> bool:
+        stop = self.params['stop_after_s']
+        return stop > 0.0 and self.t_ns >= cv.seconds_to_ns(stop) - self.dt_ns // 2
+
+    def _exchange(self) -> None:
+        """One CAN cycle at the current physics time, the sensors, then the physics."""
+        t = self.t_ns
+        self._answered = {s for s in self._answered if s > t}
+        self._hw_t_s = self.preroll_s + t / cv.NS_PER_S
+        wall = time.monotonic()
+        if not self.hw_node.lockstep_cycle(self._hw_t_s, cv.to_stamp(t),
+                                           self.params['feedback_timeout_s']):
+            self.count('cycle_timeouts')
+        self.cycle_wall_s.append(time.monotonic() - wall)
+        self.count('cycles')
+        self._last_msgs = [(self.pub_clock, cv.clock_msg(t)),
+                           (self.pub_imu, cv.imu_msg(t, self.world.imu()))]
+        for publisher, msg in self._last_msgs:
+            publisher.publish(msg)
+        if t == 0:
+            self.publish_truth()
+        self._published_ns = t
+        self._wait_start = self._last_send = time.monotonic()
+        command = JointCommand(effort_nm=self._tau.copy())
+        for _ in range(self.steps_per_cycle):
+            self.world.step(command)
+            self.step_index += 1
+            if self.step_index % self.params['ground_truth_period_steps'] == 0:
+                self.publish_truth()
+        self.counters['steps'] = self.step_index
+        self._cache_joints()
+
+    def _cache_joints(self) -> None:
+        js = self.world.joint_state()
+        self._q[:], self._qd[:] = js.q_rad, js.qd_radps
+
+    def publish_truth(self) -> None:
+        truth = self.world.ground_truth()
+        self.pub_truth.publish(cv.odometry_msg(self.t_ns, truth.p_world, truth.quat_xyzw,
+                                               truth.v_world, truth.w_body))
+
+    # ---- figures -------------------------------------------------------------------------
+    def can_stats(self) -> Dict[str, object]:
+        """CAN cycle figures of the run: cycles, timeouts, wall time per cycle (ms), missed
+        drive answers, frames, the hardware node's state and command counts."""
+        hw = self.hw_node.hardware
+        diag = hw.diagnostics()
+        wall_ms = np.asarray(self.cycle_wall_s) * 1e3
+        pct = (lambda q: float(np.percentile(wall_ms, q))) if wall_ms.size else \
+            (lambda q: float('nan'))
+        return {'protocol': hw.config.protocol, 'rate_hz': 1.0 / hw.backend.period_s,
+                'cycles': self.counters['cycles'],
+                'cycle_timeouts': self.counters['cycle_timeouts'],
+                'command_timeouts': self.counters['timeouts'],
+                'cycle_wall_p50_ms': pct(50), 'cycle_wall_p99_ms': pct(99),
+                'cycle_wall_max_ms': float(wall_ms.max()) if wall_ms.size else float('nan'),
+                'missed_feedback_total': int(hw.backend.missed_total.sum()),
+                'rx_frames': sum(b['rx_frames'] for b in diag['buses'].values()),
+                'tx_frames': sum(b['tx_frames'] for b in diag['buses'].values()),
+                'commands_accepted': diag['commands_accepted'],
+                'commands_rejected': diag['commands_rejected'],
+                'state': diag['state'], 'reason': diag['reason']}
+
+    def diagnostic_values(self) -> dict:
+        values = {'t_s': f'{self.t_ns / 1e9:.3f}'}
+        if self.hw_node is not None and self.hw_node.hardware is not None:
+            values['hardware_state'] = self.hw_node.hardware.state.value
+        return values

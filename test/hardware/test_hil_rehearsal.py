@@ -1,0 +1,96 @@
+"""Hardware-in-the-loop rehearsal (issue 5, item 4): bringup with backend hardware and hil, in
+one process: hardware_interface_node on emulated drives over python-can's virtual bus, whose
+motors are the PyBullet robot's joints (nodes/hil_plant.py), lock-step on sim time.
+
+Acceptance (issue 5): panther stands and trots at 0.3 m/s with every joint going through the
+CAN node and the emulators; no fall = body height above 60 % of nominal and |roll|, |pitch|
+within 20 deg; mean forward speed within 10 % of the command; the drives still enabled, no
+lock-step or CAN answer timeout. The 10 s acceptance run takes ~50 s wall here, so it is in
+the default tier; the stand-then-trot and MIT runs are `slow`. No threshold is a wall time.
+"""
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+pytestmark = [pytest.mark.hardware, pytest.mark.ros]
+
+import rclpy  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from srbmpc_ros.errors import ConfigError  # noqa: E402
+from srbmpc_ros.nodes.bringup import Stack  # noqa: E402
+from srbmpc_ros.tools.hil_demo import run_hil  # noqa: E402
+
+VX = 0.3
+SPEED_TOLERANCE = 0.10
+
+
+def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
+    s, can = run.summary, run.can
+    print(s, can)
+    assert not s['fell'], s
+    assert s['height_min_m'] > 0.6 * 0.2 and s['max_roll_pitch_deg'] < 20.0, s
+    assert s['timeouts'] == 0 and s['qp_failures'] == 0 and s['rejected'] == 0, s
+    assert can['state'] == 'enabled', can
+    assert can['cycle_timeouts'] == 0, can
+    assert can['cycles'] == round(duration_s * can['rate_hz']), can
+    # every step's command went through the hardware node; only the very first preroll
+    # cycle (before any drive had answered) lacks feedback
+    assert can['commands_accepted'] == can['cycles'] and can['commands_rejected'] == 0, can
+    assert can['missed_feedback_total'] == 12, can
+    assert abs(s['mean_vx_mps'] - VX) < speed_tolerance * VX, s
+
+
+def test_hil_trot_10s_cia402_acceptance():
+    """The acceptance run: from the standing start (drives enabled, robot at rest), 10 s of
+    trot at 0.3 m/s through 12 CiA 402 drives at 1 kHz with the shipped configuration."""
+    run = run_hil(duration_s=10.0, vx=VX, stand_s=0.0)
+    _check(run, 10.0)
+    assert run.summary['distance_m'] > 0.9 * VX * 10.0
+
+
+@pytest.mark.slow
+def test_hil_stand_then_trot_10s_at_the_robots_velocity_limit():
+    """Stand 1 s (gait stand), then trot 10 s. The switch's first swing reaches ~27 rad/s at
+    the knee through the 2-cycle CAN loop delay (13 rad/s in sim_node): above the shipped
+    placeholder limit of 25 rad/s (a FAULT), so this run uses the robot description's 30."""
+    run = run_hil(duration_s=11.0, vx=VX, stand_s=1.0, velocity_limit_radps=30.0)
+    _check(run, 11.0, speed_tolerance=1.0)
+    assert abs(run.summary['trot_mean_vx_mps'] - VX) < SPEED_TOLERANCE * VX, run.summary
+
+
+@pytest.mark.slow
+def test_hil_trot_mit_motors():
+    _check(run_hil(duration_s=4.0, vx=VX, stand_s=0.0, protocol='mit'), 4.0,
+           speed_tolerance=0.15)
+
+
+def test_hil_lockstep_runs_repeat_exactly():
+    a = run_hil(duration_s=0.6, vx=VX, stand_s=0.0)
+    b = run_hil(duration_s=0.6, vx=VX, stand_s=0.0)
+    assert a.record.p.shape == b.record.p.shape and a.record.p.shape[0] >= 60
+    np.testing.assert_array_equal(a.record.p, b.record.p)
+
+
+def test_hil_needs_the_hardware_backend():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError, match='hil needs backend'):
+            Stack('sim', context=context, hil=True)
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_hardware_lockstep_needs_emulated_drives():
+    from srbmpc_ros.nodes.hardware_interface_node import HardwareInterfaceNode
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError, match='lockstep needs emulate_drives'):
+            HardwareInterfaceNode(context=context, parameter_overrides=[
+                Parameter('interface', Parameter.Type.STRING, 'virtual'),
+                Parameter('lockstep', Parameter.Type.BOOL, True)])
+    finally:
+        rclpy.shutdown(context=context)
