@@ -35,6 +35,9 @@ class StackNode(Node):
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = parameters.declare(self, self.TABLE)
+        # live-tunable parameters: once ROS has accepted a change (ranges, read-only and the
+        # nodes' own on-set checks), mirror it into self.params, which the nodes read
+        self.add_post_set_parameters_callback(self._mirror_parameters)
         self.counters = {'rejected': 0, 'timeouts': 0}
         self._last_log = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
@@ -42,6 +45,11 @@ class StackNode(Node):
         self.wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.params.get('diagnostics_period_s', 1.0), self.publish_diagnostics,
                           clock=self.wall_clock)
+
+    def _mirror_parameters(self, changes) -> None:
+        for change in changes:
+            if change.name in self.params:
+                self.params[change.name] = change.value
 
     def count(self, key: str, increment: int = 1) -> None:
         self.counters[key] = self.counters.get(key, 0) + increment
