@@ -84,11 +84,10 @@ def main(args=None) -> int:
     try:
         settings = Node('bringup')
         values = parameters.declare(settings, parameters.BRINGUP)
-        hil = settings.declare_parameter('hil', False).value
-        hil_rate_hz = float(settings.declare_parameter('hil_rate_hz', 1000.0).value)
         settings.destroy_node()
         try:
-            stack = Stack(values['backend'], values['robot'], hil=hil, hil_rate_hz=hil_rate_hz)
+            stack = Stack(values['backend'], values['robot'], hil=values['hil'],
+                          hil_rate_hz=float(values['hil_rate_hz']))
         except SrbMpcError as err:   # a bad parameter, or no CAN bus for backend:=hardware
             print(f'bringup: cannot start: {err}', file=sys.stderr)
             return 2
@@ -96,6 +95,8 @@ def main(args=None) -> int:
     except ConfigError as err:
         print(f'bringup: cannot start: {err}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:       # Ctrl-C while the stack was still being built
+        return 0
     finally:
         if stack is not None:
             stack.destroy()

@@ -131,6 +131,8 @@ def run(node_factory: Callable, args=None, executor: str = 'events') -> int:
             print(f'error: {err}', file=sys.stderr)
             return 2
         spin_until_shutdown(make_executor(executor), [node])
+    except KeyboardInterrupt:       # Ctrl-C while the node was still being built
+        pass
     finally:
         if node is not None:
             close = getattr(node, 'close', None)

@@ -185,4 +185,8 @@ BRINGUP = (
     Param('backend', STRING, 'sim', 'sim: PyBullet; hardware: the CAN hardware interface',
           choices=('sim', 'hardware')),
     Param('executor', STRING, 'events', 'rclpy executor', choices=('events', 'single')),
+    Param('hil', BOOL, False, 'backend hardware only: hardware-in-the-loop rehearsal, the '
+          'CAN node against emulated drives whose motors are the PyBullet joints'),
+    Param('hil_rate_hz', DOUBLE, 1000.0, 'hil: CAN cycle rate, lock-step on sim time (Hz)',
+          range=(100.0, 1000.0)),
 )
