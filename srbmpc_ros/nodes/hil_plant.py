@@ -41,6 +41,7 @@ from ..hardware.safety import RobotState
 from ..sim.pybullet_world import ImuNoise, PyBulletWorld
 from . import conversions as cv
 from . import parameters
+from .lockstep import RESEND, TIMEOUT, paused_at, wait_verdict
 from .node_base import CLOCK_QOS, RELIABLE, StackNode
 
 P = parameters.Param
@@ -210,16 +211,16 @@ class HilPlantNode(StackNode):
     def watchdog(self) -> None:
         if not self._ready or self._published_ns is None or self._paused():
             return
-        waited = time.monotonic() - self._wait_start
-        limit = self.params['lockstep_timeout_s'] if self._first_answer else \
-            self.params['startup_timeout_s']
-        if waited > limit:
+        now = time.monotonic()
+        waited = now - self._wait_start
+        verdict = wait_verdict(self.params, waited, now - self._last_send, self._first_answer)
+        if verdict == TIMEOUT:
             self.count('timeouts')
             self.warn_throttled('timeout', f'lock-step: no joint command for t = '
                                 f'{self._published_ns / 1e9:.3f} s after {waited:.2f} s; '
                                 f'cycling on (the hardware node keeps its last command)')
             self._exchange()
-        elif time.monotonic() - self._last_send > self.params['resend_period_s']:
+        elif verdict == RESEND:
             self.count('resends')
             self.hw_node.republish_state()
             for publisher, msg in self._last_msgs:
@@ -227,8 +228,7 @@ class HilPlantNode(StackNode):
             self._last_send = time.monotonic()
 
     def _paused(self) -> bool:
-        stop = self.params['stop_after_s']
-        return stop > 0.0 and self.t_ns >= cv.seconds_to_ns(stop) - self.dt_ns // 2
+        return paused_at(self.params, self.t_ns, self.dt_ns)
 
     def _exchange(self) -> None:
         """One CAN cycle at the current physics time, the sensors, then the physics."""

@@ -53,3 +53,27 @@ class PeriodicInput:
         limit = t_ns - 1 if self.strict else t_ns
         stamps = [s for s in self.messages if s <= limit]
         return self.messages[max(stamps)] if stamps else None
+
+
+TIMEOUT = 'timeout'
+RESEND = 'resend'
+
+
+def wait_verdict(params: dict, waited_s: float, since_send_s: float,
+                 first_answer: bool) -> Optional[str]:
+    """What a lock-step simulator (sim_node, hil_plant) waiting for the answer to its last
+    step should do: TIMEOUT once it has waited longer than `lockstep_timeout_s`
+    (`startup_timeout_s` before the first answer), RESEND when nothing was sent for
+    `resend_period_s` (late subscribers), else None (keep waiting). Wall seconds."""
+    limit = params['lockstep_timeout_s'] if first_answer else params['startup_timeout_s']
+    if waited_s > limit:
+        return TIMEOUT
+    if since_send_s > params['resend_period_s']:
+        return RESEND
+    return None
+
+
+def paused_at(params: dict, t_ns: int, dt_ns: int) -> bool:
+    """Whether the physics stands at the `stop_after_s` pause point (0: never pauses)."""
+    stop_ns = int(round(params['stop_after_s'] * 1e9))
+    return params['stop_after_s'] > 0.0 and t_ns >= stop_ns - dt_ns // 2

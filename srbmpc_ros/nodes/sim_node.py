@@ -20,6 +20,7 @@ from ..core.leg_kinematics import NUM_JOINTS
 from ..sim.pybullet_world import ImuNoise, PyBulletWorld
 from . import conversions as cv
 from . import parameters
+from .lockstep import RESEND, TIMEOUT, paused_at, wait_verdict
 from .node_base import CLOCK_QOS, RELIABLE, StackNode, run
 
 _DAMP = JointCommand(effort_nm=np.zeros(NUM_JOINTS), qd_des_radps=np.zeros(NUM_JOINTS))
@@ -130,23 +131,22 @@ class SimNode(StackNode):
     def watchdog(self) -> None:
         if self._published_ns is None or self._paused():
             return
-        waited = time.monotonic() - self._wait_start
-        limit = self.params['lockstep_timeout_s'] if self._first_answer else \
-            self.params['startup_timeout_s']
-        if waited > limit:
+        now = time.monotonic()
+        waited = now - self._wait_start
+        verdict = wait_verdict(self.params, waited, now - self._last_send, self._first_answer)
+        if verdict == TIMEOUT:
             self.count('timeouts')
             self.warn_throttled('timeout', f'lock-step: no command/GRF for t = '
                                 f'{self._published_ns / 1e9:.3f} s after {waited:.2f} s; '
                                 f'stepping with damping')
             self._grf_due = self._published_ns + 1
             self._step_and_publish(self._commands.pop(self._published_ns, _DAMP))
-        elif time.monotonic() - self._last_send > self.params['resend_period_s']:
+        elif verdict == RESEND:
             self.count('resends')
             self.publish_sensors(resend=True)
 
     def _paused(self) -> bool:
-        stop = self.params['stop_after_s']
-        return stop > 0.0 and self.t_ns >= cv.seconds_to_ns(stop) - self.dt_ns // 2
+        return paused_at(self.params, self.t_ns, self.dt_ns)
 
     # ---- realtime ------------------------------------------------------------------------
     def realtime_tick(self) -> None:
