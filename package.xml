@@ -29,8 +29,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <exec_depend>python3-osqp-pip</exec_depend>
-  <exec_depend>python3-pybullet-pip</exec_depend>
+  <!-- osqp, daqp and pybullet have no rosdep keys we could confirm: pip install them
+       (README, "With a full ROS 2 Jazzy install"). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
