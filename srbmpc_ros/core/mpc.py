@@ -22,6 +22,9 @@ from .weights import MpcWeights
 STATUS_SOLVED = 0
 STATUS_FALLBACK_SHIFTED = 1
 STATUS_FALLBACK_REFERENCE = 2
+#: No stance foot anywhere in the horizon (a flight phase): there is nothing to solve, no QP
+#: is called, the forces are zero. Counted apart from solved QPs and from failures.
+STATUS_NO_QP = -1
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,8 @@ class MpcInputs:
 
 @dataclass(frozen=True)
 class MpcOutput:
-    """forces_world: (4, 3) GRFs to apply now; status 0 = solved to tolerance."""
+    """forces_world: (4, 3) GRFs to apply now; status 0 = solved to tolerance, 1/2 = a
+    fallback after a failed solve, -1 = no QP this tick (no stance foot in the horizon)."""
 
     forces_world: np.ndarray
     status: int
@@ -101,6 +105,11 @@ class MpcOutput:
     @property
     def solved(self) -> bool:
         return self.status == STATUS_SOLVED
+
+    @property
+    def failed(self) -> bool:
+        """A QP was called and did not solve (the forces are a fallback)."""
+        return self.status > 0
 
 
 def make_qp_backend(solver, n, horizon, A_mask, B_mask, P_mask, osqp_settings):
@@ -176,6 +185,14 @@ class MpcController:
         normals = (np.tile([0.0, 0.0, 1.0], (4, 1)) if inputs.normals_world is None
                    else np.asarray(inputs.normals_world, dtype=float))
         mu = s.mu if inputs.mu is None else float(inputs.mu)
+        if not contact.any():
+            # flight: every force is pinned to zero, nothing to optimize; the next QP starts
+            # cold from zero forces (the operating point after a flight)
+            self._u_last = np.zeros(12)
+            self._previous = None
+            self.qp._last_z = None
+            return MpcOutput(np.zeros((4, 3)), STATUS_NO_QP, 0, 0, 0.0, 0.0,
+                             np.zeros((N, 12)), None)
         start = time.perf_counter()
         x_now = inputs.state.to_vector()
         u_op = self._u_last if self._u_last is not None else ref.u_world[0]

@@ -197,8 +197,10 @@ class MpcNode(StackNode):
             out = self.core.update(t_ns / cv.NS_PER_S, state, feet, self.command)
             self.last_output = out
             self.count('ticks')
-            if out.mpc.status != 0:
+            if out.mpc.failed:
                 self.count('qp_failures')
+            elif not out.mpc.solved:
+                self.count('no_qp_ticks')
             predicted = out.mpc.predicted_forces
             if predicted is not None and np.all(np.isfinite(predicted)):
                 forces = np.asarray(predicted, float).reshape(-1, 4, 3).copy()

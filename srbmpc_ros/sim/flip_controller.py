@@ -9,7 +9,7 @@ import numpy as np
 
 from ..core import flip_reference as flip
 from ..core.footholds import Ground
-from ..core.mpc import STATUS_SOLVED, MpcSettings, project_forces
+from ..core.mpc import STATUS_NO_QP, MpcSettings, project_forces
 from ..core.qp_problem import contact_rows
 from ..core.robot import RobotModel
 from ..core.srb_dynamics import RigidBodyState
@@ -63,7 +63,7 @@ class FlipController:
 
     def tick(self, t: float, state: RigidBodyState, feet: np.ndarray) -> Tick:
         if self.scenario.controller == 'open_loop':
-            return Tick(self._open_loop_forces(t, feet), STATUS_SOLVED, 0.0, 0)
+            return Tick(self._open_loop_forces(t, feet), STATUS_NO_QP, 0.0, 0)
         out = self.core.update(t, state, feet)
         return Tick(out.mpc.forces_world, out.mpc.status, out.mpc.solve_ms,
                     out.mpc.iterations)

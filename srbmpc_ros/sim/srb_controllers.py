@@ -11,7 +11,7 @@ import numpy as np
 from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.locomotion import GaitMpc, mpc_settings_for
-from ..core.mpc import STATUS_SOLVED, project_forces
+from ..core.mpc import STATUS_NO_QP, project_forces
 from ..core.qp_problem import contact_rows
 from ..core.robot import RobotModel
 from ..core.srb_dynamics import RigidBodyState
@@ -20,7 +20,7 @@ from .scenario import Scenario
 
 @dataclass(frozen=True)
 class Tick:
-    """forces_world: (4, 3) held over the MPC step; status 0 = QP solved (open loop: 0)."""
+    """forces_world: (4, 3) held over the MPC step; status as MpcOutput (0 solved; open loop: -1, no QP)."""
 
     forces_world: np.ndarray
     status: int
@@ -67,7 +67,7 @@ class GaitController:
             f_max = np.where(contact, 1e9, 0.0)
             forces = project_forces(out.reference.u_world[0], contact, rows,
                                     np.zeros(4), f_max).reshape(4, 3)
-            return Tick(forces, STATUS_SOLVED, 0.0, 0)
+            return Tick(forces, STATUS_NO_QP, 0.0, 0)
         return Tick(out.mpc.forces_world, out.mpc.status, out.mpc.solve_ms,
                     out.mpc.iterations)
 

@@ -127,7 +127,12 @@ def test_flip_goes_through_pitch_ninety_with_every_qp_solved(name):
     result, summary = outcome(name)
     assert summary['max_tilt_deg'] > 120.0          # through 90 degrees and beyond
     assert summary['qp_failures'] == 0
-    assert np.all(result.tick_status == 0)
+    # every tick with a stance foot now solved a QP; the flight ticks had none to solve
+    rows = np.searchsorted(result.t, result.tick_times - 1e-9)
+    stance_now = result.contact[rows].any(axis=1)
+    assert np.all(result.tick_status[stance_now] == 0)
+    assert np.all(np.isin(result.tick_status[~stance_now], (0, -1)))
+    assert summary['no_qp_ticks'] > 0 and summary['qp_solved'] + summary['no_qp_ticks'] == 120
     assert np.all(np.isfinite(result.u)) and np.all(np.isfinite(result.x))
     assert summary['mpc_ticks'] == 120              # 0.6 s at 5 ms: flight included
     assert not summary['fell']

@@ -215,10 +215,12 @@ def test_controller_falls_back_to_a_finite_force_on_an_infeasible_qp(segments, b
 
 
 @pytest.mark.parametrize('backend', BACKENDS)
-def test_a_horizon_entirely_in_flight_is_solved_with_zero_forces(backend):
-    """The flip's flight phase: no foot can push; the QP must still solve, not fail."""
+def test_a_horizon_entirely_in_flight_calls_no_qp_and_counts_it_apart(backend):
+    """The flip's flight phase: no foot can push, so there is nothing to solve. The tick
+    says so (STATUS_NO_QP, no solver call, zero forces, 0 ms) instead of "solved", and the
+    first tick with a stance foot afterwards solves a QP again."""
     from srbmpc_ros.core import so3
-    from srbmpc_ros.core.mpc import MpcInputs, MpcReference, MpcSettings
+    from srbmpc_ros.core.mpc import STATUS_NO_QP, MpcInputs, MpcReference, MpcSettings
     from srbmpc_ros.core.robot import load_robot
     from srbmpc_ros.core.weights import load_weights
     robot = load_robot('panther')
@@ -232,9 +234,11 @@ def test_a_horizon_entirely_in_flight_is_solved_with_zero_forces(backend):
     feet = state.p_world + robot.nominal_feet_body
     for _ in range(3):
         out = controller.update(0.0, MpcInputs(state, feet, np.zeros((HORIZON, 4), bool), ref))
-        assert out.status == STATUS_SOLVED
-        np.testing.assert_allclose(out.forces_world, np.zeros((4, 3)), atol=1e-9)
-    # the prediction is the ballistic flight of the linear model
-    v_pred = out.predicted_states[:, 3:6]
-    np.testing.assert_allclose(v_pred[-1], state.v_world + [0, 0, -9.81 * 0.005 * HORIZON],
-                               atol=1e-9)
+        assert out.status == STATUS_NO_QP and not out.solved and not out.failed
+        assert out.iterations == 0 and out.solve_ms == 0.0
+        np.testing.assert_array_equal(out.forces_world, np.zeros((4, 3)))
+    landing = np.zeros((HORIZON, 4), bool)
+    landing[-1] = True                       # the feet touch down at the horizon's end
+    out = controller.update(0.005, MpcInputs(state, feet, landing, ref))
+    assert out.status == STATUS_SOLVED and out.iterations >= 0
+    assert np.all(np.isfinite(out.predicted_forces))
