@@ -38,7 +38,7 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..core.joint_command import validate_joint_command
+from ..core.joint_command import JointCommand, command_message_fields, validate_joint_command
 from ..core.legs import LEGS, NUM_LEGS
 from ..core.reference import Command
 from ..core.state_estimator import ImuReading
@@ -134,15 +134,18 @@ def joint_state_from_msg(msg: JointState, joint_order: Sequence[str]) -> JointSt
 
 
 def joint_command_msg(t_ns: int, names: Sequence[str], effort_nm,
-                      q_des_rad=None, qd_des_radps=None) -> JointState:
-    """A joint command (see core.joint_command): effort required, targets optional."""
-    _require_finite_out('joint command', effort_nm, q_des_rad, qd_des_radps)
+                      q_des_rad=None, qd_des_radps=None, kp=None, kd=None) -> JointState:
+    """A joint command (see core.joint_command): effort required, targets optional; kp, kd
+    (all joints, both targets needed) travel as `<joint>/gains` entries."""
+    _require_finite_out('joint command', effort_nm, q_des_rad, qd_des_radps, kp, kd)
+    command = JointCommand(np.asarray(effort_nm, float),
+                           None if q_des_rad is None else np.asarray(q_des_rad, float),
+                           None if qd_des_radps is None else np.asarray(qd_des_radps, float),
+                           None if kp is None else np.asarray(kp, float),
+                           None if kd is None else np.asarray(kd, float))
     msg = JointState()
     msg.header.stamp = to_stamp(t_ns)
-    msg.name = list(names)
-    msg.effort = [float(x) for x in effort_nm]
-    msg.position = [] if q_des_rad is None else [float(x) for x in q_des_rad]
-    msg.velocity = [] if qd_des_radps is None else [float(x) for x in qd_des_radps]
+    msg.name, msg.position, msg.velocity, msg.effort = command_message_fields(names, command)
     return msg
 
 

@@ -129,3 +129,39 @@ def test_twist_and_push():
     msg.linear.x = math.nan
     with pytest.raises(MessageError):
         cv.command_from_twist(msg, 0.2)
+
+
+def test_joint_command_gains_travel_per_joint_and_are_validated():
+    """A command with its own gains (a stance leg 0, a swing leg its PD) round-trips through
+    the `<joint>/gains` entries; partial, negative or target-less gains are refused."""
+    from srbmpc_ros.core.joint_command import command_torque
+    names = [f'j{i}' for i in range(12)]
+    rng = np.random.default_rng(3)
+    effort, q, qd = rng.normal(size=12), rng.normal(size=12), rng.normal(size=12)
+    kp = np.r_[np.zeros(3), np.full(9, 5.0)]
+    kd = np.r_[np.zeros(3), np.full(9, 0.2)]
+    msg = cv.joint_command_msg(7, names, effort, q, qd, kp, kd)
+    assert len(msg.name) == 24 and msg.name[12] == 'j0/gains'
+    t_ns, command = cv.joint_command_from_msg(msg, names)
+    assert t_ns == 7
+    np.testing.assert_array_equal(command.kp, kp)
+    np.testing.assert_array_equal(command.kd, kd)
+    q_now, qd_now = q + 0.1, qd - 0.2
+    tau = command_torque(command, q_now, qd_now, np.full(12, 99.0), np.full(12, 99.0),
+                         np.full(12, 1e3))
+    np.testing.assert_allclose(tau, effort + kp * (q - q_now) + kd * (qd - qd_now))
+    np.testing.assert_allclose(tau[:3], effort[:3])      # gains 0: feed-forward only
+    bad = cv.joint_command_msg(7, names, effort, q, qd, kp, kd)
+    bad.name = bad.name[:-1]
+    bad.position, bad.velocity, bad.effort = (list(a)[:-1] for a in (bad.position,
+                                                                         bad.velocity,
+                                                                         bad.effort))
+    with pytest.raises(MessageError, match='every joint or none'):
+        cv.joint_command_from_msg(bad, names)
+    negative = cv.joint_command_msg(7, names, effort, q, qd, -kp - 1.0, kd)
+    with pytest.raises(MessageError, match='>= 0'):
+        cv.joint_command_from_msg(negative, names)
+    with pytest.raises(MessageError, match='need position and velocity'):
+        validate = cv.joint_command_msg(7, names, effort, q, qd, kp, kd)
+        validate.velocity = []
+        cv.joint_command_from_msg(validate, names)
