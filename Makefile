@@ -56,7 +56,7 @@ bench-stack: install
 
 lint: install
 	$(BIN)/python -m pip install --quiet ruff
-	$(BIN)/ruff check --select E,F,W,Q --line-length 99 srbmpc_ros test
+	$(BIN)/ruff check srbmpc_ros test
 
 clean:
 	rm -rf build install log $(OUT) .pytest_cache

@@ -32,7 +32,7 @@ TOPICS = (
           'per-leg stance flag, phase progress and phase duration over the plan horizon; '
           'frame_id names the gait'),
     Topic('footholds', 'geometry_msgs/msg/PoseArray', ('gait_scheduler_node',),
-          'ground point of each leg\'s next touchdown (odom)'),
+          "ground point of each leg's next touchdown (odom)"),
     Topic('grf', 'trajectory_msgs/msg/JointTrajectory', ('mpc_node',),
           'ground reaction forces N (world axes) over the MPC horizon, point 0 applies now'),
     Topic('cmd_vel', 'geometry_msgs/msg/Twist', ('user',),

@@ -20,7 +20,8 @@ from .scenario import Scenario
 
 @dataclass(frozen=True)
 class Tick:
-    """forces_world: (4, 3) held over the MPC step; status as MpcOutput (0 solved; open loop: -1, no QP)."""
+    """forces_world: (4, 3) held over the MPC step; status as MpcOutput (0 solved; open
+    loop: -1, no QP)."""
 
     forces_world: np.ndarray
     status: int

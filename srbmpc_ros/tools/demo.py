@@ -27,7 +27,7 @@ def _line(name, summary):
 
 
 def run_paper_scenarios(out_dir: Path) -> int:
-    print('srbmpc_ros demo: the paper\'s Sec. III-A scenarios in the single-rigid-body sim')
+    print("srbmpc_ros demo: the paper's Sec. III-A scenarios in the single-rigid-body sim")
     for name in PAPER_SCENARIOS:
         if not config_path('scenarios', f'{name}.yaml').is_file():
             continue

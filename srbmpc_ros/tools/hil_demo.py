@@ -159,7 +159,7 @@ def main(argv=None) -> int:
     parser.add_argument('--duration', type=float, default=10.0, help='sim seconds in all')
     parser.add_argument('--vx', type=float, default=0.3, help='forward speed command (m/s)')
     parser.add_argument('--velocity-limit', type=float, default=None,
-                        help='joint velocity limit (rad/s) replacing the hardware config\'s')
+                        help="joint velocity limit (rad/s) replacing the hardware config's")
     args = parser.parse_args(argv)
     print(f'HIL rehearsal: panther, {args.protocol} drives at {args.rate:g} Hz on the virtual '
           f'bus; stand {args.stand} s, trot at {args.vx} m/s until {args.duration} s', flush=True)

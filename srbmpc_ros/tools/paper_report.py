@@ -31,7 +31,7 @@ def row(name, formulation, s):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument('--out', default=None, help='also write each run\'s outputs here')
+    parser.add_argument('--out', default=None, help="also write each run's outputs here")
     parser.add_argument('--scenarios', nargs='*', default=list(SCENARIOS))
     args = parser.parse_args(argv)
     print('| scenario | formulation | fell | QP failures | max abs e_p x / y / z (cm) | '

@@ -6,7 +6,7 @@ from pathlib import Path
 import srbmpc_ros.core
 
 CORE = Path(srbmpc_ros.core.__file__).parent
-BLOCKER = '''
+BLOCKER = """
 import sys, importlib.abc
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path, target=None):
@@ -18,7 +18,7 @@ import importlib
 for module in MODULES:
     importlib.import_module(module)
 print('ok', len(MODULES))
-'''
+"""
 
 
 def test_core_modules_import_without_ros_pybullet_can_or_casadi():
