@@ -17,6 +17,7 @@ position = q_des or empty, velocity = qd_des or empty. Command gains travel as o
 entry per joint named `<joint>/gains` (GAINS_SUFFIX) whose position is kp_j, velocity kd_j
 and effort 0; gains need both targets.
 """
+import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -40,59 +41,93 @@ class JointCommand:
     kd: Optional[np.ndarray] = None
 
 
+@dataclass(frozen=True)
+class CommandLayout:
+    """Where a command message's entries go: index (n,) of each joint of joint_order in the
+    message arrays, gains (n,) of its `<joint>/gains` entry or None, size of the arrays.
+    Built once per distinct name list (receivers cache it), validated on construction."""
+
+    index: np.ndarray
+    gains: Optional[np.ndarray]
+    size: int
+    identity: bool = False      # the joints come first and in joint order (this stack's)
+
+    @staticmethod
+    def of(joint_order: Sequence[str], names: Sequence[str]) -> 'CommandLayout':
+        """Raises MessageError for unknown, missing or duplicate names and for gains given
+        for some joints only."""
+        names = list(names)
+        if len(set(names)) != len(names):
+            raise MessageError(f'duplicate joint names in command: {names}')
+        gain_names = [n for n in names if n.endswith(GAINS_SUFFIX)]
+        expected = set(joint_order) | {n + GAINS_SUFFIX for n in joint_order}
+        unknown = sorted(set(names) - expected)
+        if unknown:
+            raise MessageError(f'unknown joint names in command: {unknown}')
+        missing = [n for n in joint_order if n not in names]
+        if missing:
+            raise MessageError(f'command does not name joints {missing}')
+        if gain_names and len(gain_names) != len(joint_order):
+            raise MessageError(f'command gains must be given for every joint or none, got '
+                               f'{len(gain_names)} of {len(joint_order)}')
+        index = np.array([names.index(n) for n in joint_order])
+        gains = np.array([names.index(n + GAINS_SUFFIX) for n in joint_order]) \
+            if gain_names else None
+        return CommandLayout(index, gains, len(names),
+                             bool(np.array_equal(index, np.arange(len(index)))))
+
+    def command(self, position, velocity, effort) -> JointCommand:
+        """The command of one message's arrays. Raises MessageError for arrays whose length
+        is neither 0 (position/velocity) nor the number of names, non-finite values,
+        negative gains, gains without both targets, gain entries with a nonzero effort."""
+        fields = {}
+        for label, values, optional in (('effort', effort, False),
+                                        ('position', position, True),
+                                        ('velocity', velocity, True)):
+            values = np.asarray(values, dtype=float)
+            if values.size == 0 and optional:
+                fields[label] = None
+                continue
+            if values.shape != (self.size,):
+                raise MessageError(f'command {label} has {values.size} entries, expected '
+                                   f'{self.size}' + (' or 0' if optional else ''))
+            # one sum is a cheap finiteness test; the exact test names the field
+            if not math.isfinite(float(values.sum())) and not np.isfinite(values).all():
+                raise MessageError(f'command {label} is not finite: {values.tolist()}')
+            fields[label] = values
+        effort, position, velocity = fields['effort'], fields['position'], fields['velocity']
+        i = None if self.identity else self.index
+        command = JointCommand(effort_nm=_take(effort, i, self.n),
+                               q_des_rad=None if position is None else _take(position, i, self.n),
+                               qd_des_radps=None if velocity is None else _take(velocity, i,
+                                                                               self.n))
+        if self.gains is None:
+            return command
+        if position is None or velocity is None:
+            raise MessageError('command gains need position and velocity targets')
+        kp, kd = position[self.gains], velocity[self.gains]
+        if kp.min() < 0.0 or kd.min() < 0.0:
+            raise MessageError(f'command gains must be >= 0, got kp {kp.tolist()}, '
+                               f'kd {kd.tolist()}')
+        if np.any(effort[self.gains] != 0.0):
+            raise MessageError('command gain entries must have effort 0')
+        return JointCommand(command.effort_nm, command.q_des_rad, command.qd_des_radps, kp, kd)
+
+    @property
+    def n(self) -> int:
+        return len(self.index)
+
+
+def _take(values: np.ndarray, index, n: int) -> np.ndarray:
+    return values[:n].copy() if index is None else values[index]
+
+
 def validate_joint_command(joint_order: Sequence[str], names: Sequence[str],
                            position: Sequence[float], velocity: Sequence[float],
                            effort: Sequence[float]) -> JointCommand:
-    """Check a command message's fields and reorder them into `joint_order`.
-
-    Raises MessageError (naming the problem) for unknown or missing joint names, duplicate
-    names, arrays whose length is neither 0 (position/velocity) nor len(names), non-finite
-    values, negative gains, gains without both targets, and gains for some joints only. The
-    effort array is required. See the module docstring for the `<joint>/gains` entries.
-    """
-    names = list(names)
-    if len(set(names)) != len(names):
-        raise MessageError(f'duplicate joint names in command: {names}')
-    gain_names = [n for n in names if n.endswith(GAINS_SUFFIX)]
-    expected = set(joint_order) | {n + GAINS_SUFFIX for n in joint_order}
-    unknown = sorted(set(names) - expected)
-    if unknown:
-        raise MessageError(f'unknown joint names in command: {unknown}')
-    missing = [n for n in joint_order if n not in names]
-    if missing:
-        raise MessageError(f'command does not name joints {missing}')
-    if gain_names and len(gain_names) != len(joint_order):
-        raise MessageError(f'command gains must be given for every joint or none, got '
-                           f'{len(gain_names)} of {len(joint_order)}')
-    index = [names.index(n) for n in joint_order]
-
-    def field(values, label, optional):
-        values = np.asarray(values, dtype=float)
-        if values.size == 0 and optional:
-            return None
-        if values.shape != (len(names),):
-            raise MessageError(f'command {label} has {values.size} entries, expected '
-                               f'{len(names)}' + (' or 0' if optional else ''))
-        if not np.all(np.isfinite(values)):
-            raise MessageError(f'command {label} is not finite: {values.tolist()}')
-        return values[index]
-
-    command = JointCommand(effort_nm=field(effort, 'effort', False),
-                           q_des_rad=field(position, 'position', True),
-                           qd_des_radps=field(velocity, 'velocity', True))
-    if not gain_names:
-        return command
-    if command.q_des_rad is None or command.qd_des_radps is None:
-        raise MessageError('command gains need position and velocity targets')
-    gains = [names.index(n + GAINS_SUFFIX) for n in joint_order]
-    kp = np.asarray(position, dtype=float)[gains]
-    kd = np.asarray(velocity, dtype=float)[gains]
-    if np.any(kp < 0.0) or np.any(kd < 0.0):
-        raise MessageError(f'command gains must be >= 0, got kp {kp.tolist()}, '
-                           f'kd {kd.tolist()}')
-    if np.any(np.asarray(effort, dtype=float)[gains] != 0.0):
-        raise MessageError('command gain entries must have effort 0')
-    return JointCommand(command.effort_nm, command.q_des_rad, command.qd_des_radps, kp, kd)
+    """Check a command message's fields and reorder them into `joint_order`
+    (CommandLayout.of + CommandLayout.command; raises MessageError naming the problem)."""
+    return CommandLayout.of(joint_order, names).command(position, velocity, effort)
 
 
 def command_message_fields(joint_order: Sequence[str], command: JointCommand):

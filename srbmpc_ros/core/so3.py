@@ -137,3 +137,37 @@ def g_p_from_kp(K_p: np.ndarray) -> np.ndarray:
 def psi(R_d: np.ndarray, R: np.ndarray, G_p: np.ndarray) -> float:
     """Configuration error function Psi(R_d^T R) = 1/2 tr(G_p (I - R_d^T R)) (eq. 20)."""
     return 0.5 * float(np.trace(G_p @ (np.eye(3) - R_d.T @ R)))
+
+
+def matrix_from_quat(q_xyzw) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (x, y, z, w), as geometry_msgs and PyBullet order
+    it. Plain arithmetic (scipy's Rotation costs ~0.1 ms for one quaternion)."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    return np.array([[1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)],
+                     [2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)],
+                     [2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)]])
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) with w >= 0 of a rotation matrix (Shepperd's method:
+    the largest of the four squared components sets the branch, so it is exact near pi)."""
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[0, 0], R[1, 1], R[2, 2]
+    trace = m00 + m11 + m22
+    if trace > max(m00, m11, m22):
+        s = 2.0 * np.sqrt(1.0 + trace)
+        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * np.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
+        q = [0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
+    elif m11 >= m22:
+        s = 2.0 * np.sqrt(max(1.0 + m11 - m00 - m22, 0.0))
+        q = [(R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(max(1.0 + m22 - m00 - m11, 0.0))
+        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0.0 else q

@@ -2,11 +2,19 @@
 
 Quaternions are (x, y, z, w) everywhere: geometry_msgs, PyBullet and scipy agree on it.
 Time is integer nanoseconds (`stamp_ns`), so stamps compare exactly in lock-step.
-Every `*_from_msg` validates (lengths, names, finiteness) and raises MessageError.
+
+Every stamped topic has ONE encoder `*_bytes` and ONE decoder `*_from_bytes` working on the
+serialized message (nodes/cdr.py; the nodes publish and subscribe these bytes raw, which is
+4-5x cheaper than rclpy's typed messages). The typed forms `*_msg` / `*_from_msg` (tests,
+tools, the hardware node's users) go through the same two functions, so there is one
+validation path per message. Every decoder validates (lengths, names, finiteness, unit
+quaternions) and raises MessageError; every encoder refuses non-finite values (nothing NaN
+is ever published).
 
 Carriers (the contract; docs/ros_stack.md has the full table):
 - joint_states, joint_commands: sensor_msgs/JointState, names = the robot's joint names,
-  position rad, velocity rad/s, effort N m. A command's position/velocity may be empty.
+  position rad, velocity rad/s, effort N m. A command's position/velocity may be empty;
+  its own per-joint gains travel as `<joint>/gains` entries (core/joint_command.py).
 - imu/data: sensor_msgs/Imu, orientation world <- body (AHRS), angular_velocity body rad/s,
   linear_acceleration = specific force R^T (a - g) in the body frame (m/s^2, +g up at rest).
 - state_estimate, ground_truth/odom: nav_msgs/Odometry per REP 105: pose of the body frame
@@ -25,30 +33,39 @@ Carriers (the contract; docs/ros_stack.md has the full table):
   is applied now, and the next MPC tick is at stamp + points[1].time_from_start.
 - cmd_vel: geometry_msgs/Twist (heading frame: linear.x, linear.y m/s, angular.z rad/s).
 - sim/push: geometry_msgs/WrenchStamped, force N in the world frame at the body origin.
+- ground_truth/foot_forces: trajectory_msgs/JointTrajectory, the grf layout with one point
+  (time_from_start 0): the ground's force on each foot, world frame, N (zero: no contact).
 """
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Sequence, Tuple
+
+import math
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Pose, PoseArray, Twist, WrenchStamped
+from geometry_msgs.msg import PoseArray, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
-from ..core.joint_command import JointCommand, command_message_fields, validate_joint_command
+from ..core import so3
+from ..core.joint_command import (GAINS_SUFFIX, CommandLayout, JointCommand,
+                                  command_message_fields)
 from ..core.legs import LEGS, NUM_LEGS
 from ..core.reference import Command
 from ..core.state_estimator import ImuReading
 from ..errors import MessageError
+from . import cdr
 from .contact_plan import ContactPlan
 
 NS_PER_S = 1_000_000_000
 ODOM_FRAME = 'odom'
 BODY_FRAME = 'base_link'
 GRF_NAMES = tuple(f'{leg}/{axis}' for leg in LEGS for axis in ('fx', 'fy', 'fz'))
+_UNIT_TOLERANCE = 1e-3
 
 
 # ---- time ---------------------------------------------------------------------------------
@@ -77,17 +94,19 @@ def seconds_to_ns(t_s: float) -> int:
     return int(round(float(t_s) * NS_PER_S))
 
 
+def stamp_of(data: bytes) -> int:
+    """The header stamp (ns) of a serialized stamped message, nothing else decoded."""
+    return cdr.stamp_of(data)
+
+
+def clock_bytes(t_ns: int) -> bytes:
+    writer = cdr.Writer()
+    writer.time_ns(t_ns)
+    return bytes(writer)
+
+
 def clock_msg(t_ns: int) -> Clock:
-    return Clock(clock=to_stamp(t_ns))
-
-
-def _finite(values, label: str, shape: tuple) -> np.ndarray:
-    array = np.asarray(values, dtype=float)
-    if array.shape != shape:
-        raise MessageError(f'{label} has shape {array.shape}, expected {shape}')
-    if not np.all(np.isfinite(array)):
-        raise MessageError(f'{label} is not finite: {array.tolist()}')
-    return array
+    return deserialize_message(clock_bytes(t_ns), Clock)
 
 
 def _require_finite_out(label: str, *arrays) -> None:
@@ -95,6 +114,21 @@ def _require_finite_out(label: str, *arrays) -> None:
     for array in arrays:
         if array is not None and not np.all(np.isfinite(np.asarray(array, dtype=float))):
             raise MessageError(f'refusing to publish non-finite {label}')
+
+
+def _finite(values: np.ndarray, label: str, size: int) -> np.ndarray:
+    if values.shape != (size,):
+        raise MessageError(f'{label} has {values.size} values, expected {size}')
+    if not np.isfinite(values).all():
+        raise MessageError(f'{label} is not finite: {values.tolist()}')
+    return values
+
+
+def _unit_quaternion(quat: np.ndarray, label: str) -> np.ndarray:
+    norm = float(np.sqrt(quat @ quat))
+    if not abs(norm - 1.0) <= _UNIT_TOLERANCE:
+        raise MessageError(f'{label} {quat.tolist()} is not a unit quaternion')
+    return quat / norm
 
 
 # ---- joint states and commands ------------------------------------------------------------
@@ -108,82 +142,315 @@ class JointStateArrays:
     tau_nm: np.ndarray
 
 
+def _all_finite(values) -> bool:
+    return all(map(math.isfinite, values))
+
+
+class _ArrayTemplate:
+    """The byte layout of a stamped message made of a header, a fixed string sequence and
+    float64 sequences of fixed lengths (JointState; JointTrajectory-like layouts are not of
+    this kind). encode() fills a copy of a template; decode() reads the values straight from
+    their offsets after checking names and counts, or returns None when the message is laid
+    out differently (another name order, an empty sequence, ...) so that the caller falls back
+    to the sequential cdr.Reader. One template per frame_id length."""
+
+    def __init__(self, frame_id: str, names: cdr.NameTable, lengths: Sequence[int]) -> None:
+        items = [('time', 0), ('string', len(frame_id.encode('utf-8'))),
+                 ('strings', len(names.serialized))]
+        for n in lengths:
+            items += [('u32', 0), ('f64', n)] if n else [('u32', 0)]
+        offsets, self.size = cdr.layout(items)
+        w = cdr.Writer()
+        w.header(0, frame_id)
+        w.raw(names.serialized)
+        for n in lengths:
+            w.f64_seq(np.zeros(n))
+        self.template = bytes(w)
+        assert len(self.template) == self.size
+        self.names, self.lengths = names, list(lengths)
+        self.time_offset, self.names_offset = offsets[0], offsets[2]
+        self.counts, self.values = [], []
+        k = 3
+        for n in lengths:
+            self.counts.append(offsets[k])
+            self.values.append(offsets[k + 1] if n else None)
+            k += 2 if n else 1
+        self._unpack = [struct.Struct(f'<{n}d') for n in lengths]
+
+    def encode(self, t_ns: int, arrays) -> bytes:
+        buf = bytearray(self.template)
+        cdr.pack_time(buf, self.time_offset, t_ns)
+        for offset, n, values in zip(self.values, self.lengths, arrays):
+            if n:
+                buf[offset:offset + 8 * n] = np.asarray(values, dtype='<f8').tobytes()
+        return bytes(buf)
+
+    def decode(self, data):
+        """[tuple of floats per sequence] or None (not this layout). Raises MessageError for
+        non-finite values."""
+        if len(data) < self.size or not self.names.matches_at(data, self.names_offset):
+            return None
+        for offset, n in zip(self.counts, self.lengths):
+            if cdr.u32_at(data, offset) != n:
+                return None
+        out = [unpack.unpack_from(data, offset)
+               for unpack, offset in zip(self._unpack, self.values) if offset is not None]
+        return out
+
+
+class JointCodec:
+    """joint_states and joint_commands of one joint order, to and from bytes. Name lists are
+    validated the first time they are seen and then recognized by one masked comparison
+    (cdr.NameTable), so the names are not decoded for every message."""
+
+    def __init__(self, joint_order: Sequence[str]) -> None:
+        self.joint_order = list(joint_order)
+        self.n = len(self.joint_order)
+        self._names = cdr.NameTable(self.joint_order)
+        self._gain_names = cdr.NameTable(
+            self.joint_order + [n + GAINS_SUFFIX for n in self.joint_order])
+        self._gain_layout = CommandLayout.of(self.joint_order, self._gain_names.texts)
+        self._plain_layout = CommandLayout.of(self.joint_order, self.joint_order)
+        self._state_index = {}      # names key -> index array (joint_order -> message)
+        self._command_layout = {}   # names key -> CommandLayout
+        self._templates = {}        # (frame_id length, kind) -> _ArrayTemplate
+
+    # -- writing
+    def _template(self, frame_len: int, kind: str) -> _ArrayTemplate:
+        key = (frame_len, kind)
+        template = self._templates.get(key)
+        if template is None:
+            names = self._gain_names if kind == 'gains' else self._names
+            lengths = {'state': (self.n,) * 3, 'effort': (0, 0, self.n),
+                       'position': (self.n, 0, self.n), 'both': (self.n,) * 3,
+                       'gains': (2 * self.n,) * 3}[kind]
+            template = _ArrayTemplate('x' * frame_len, names, lengths)
+            self._templates[key] = template
+        return template
+
+    def state_bytes(self, t_ns: int, q_rad, qd_radps, tau_nm, frame_id: str = '') -> bytes:
+        values = np.concatenate([q_rad, qd_radps, tau_nm])
+        if values.shape != (3 * self.n,) or not math.isfinite(values.sum()):
+            _require_finite_out('joint state', values)
+            raise MessageError(f'joint state needs {self.n} values per field')
+        template = self._template(len(frame_id.encode('utf-8')), 'state')
+        if frame_id:
+            return _with_frame(template, t_ns, values.reshape(3, self.n), frame_id)
+        return template.encode(t_ns, values.reshape(3, self.n))
+
+    def command_bytes(self, t_ns: int, command: JointCommand) -> bytes:
+        _, position, velocity, effort = command_message_fields(self.joint_order, command)
+        values = np.array(position + velocity + effort)
+        if not math.isfinite(values.sum()):
+            raise MessageError('refusing to publish non-finite joint command')
+        if command.kp is not None:
+            kind = 'gains'
+        elif command.q_des_rad is None:
+            kind = 'effort' if command.qd_des_radps is None else None
+        else:
+            kind = 'both' if command.qd_des_radps is not None else 'position'
+        if kind is None:       # velocity targets only: rare, the sequential writer
+            w = cdr.Writer()
+            w.header(t_ns, '')
+            w.raw(self._names.serialized)
+            for array in (position, velocity, effort):
+                w.f64_seq(array)
+            return bytes(w)
+        template = self._template(0, kind)
+        return template.encode(t_ns, [position, velocity, effort])
+
+    # -- reading
+    def state_from_bytes(self, data: bytes) -> JointStateArrays:
+        """Reorder into the joint order; position and velocity required, effort optional."""
+        if len(data) >= 16 and bytes(data[:2]) == cdr.HEADER[:2]:
+            template = self._template(cdr.string_length_at(data, 12), 'state')
+            fields = template.decode(data)
+            if fields is not None:
+                values = fields[0] + fields[1] + fields[2]
+                if not _all_finite(values):
+                    raise MessageError(f'joint state is not finite: {list(values)}')
+                q, qd, tau = np.array(values).reshape(3, self.n)
+                return JointStateArrays(cdr.unpack_time(data, 4), q, qd, tau)
+        return self._state_from_reader(data)
+
+    def _state_from_reader(self, data: bytes) -> JointStateArrays:
+        """The general case: any name order, empty efforts."""
+        r = cdr.Reader(data)
+        t_ns, _ = cdr.read_header(r)
+        if self._names.match(r):
+            index = None
+        else:
+            key = r.strings_key()
+            index = self._state_index.get(key)
+            if index is None:
+                names = [part.decode('utf-8', 'replace') for part in key.split(b'\x00')[:-1]]
+                if sorted(names) != sorted(self.joint_order) or len(set(names)) != len(names):
+                    raise MessageError(f'joint state names {names} are not the joints '
+                                       f'{self.joint_order}')
+                index = np.array([names.index(name) for name in self.joint_order])
+                self._state_index[key] = index
+        q, qd, effort = r.f64_seqs(3)
+        if q.size != self.n or qd.size != self.n or effort.size not in (0, self.n):
+            raise MessageError(f'joint state has {q.size} positions, {qd.size} velocities, '
+                               f'{effort.size} efforts; expected {self.n} (efforts: or 0)')
+        values = np.concatenate([q, qd, effort])
+        if not np.isfinite(values).all():
+            raise MessageError(f'joint state is not finite: {values.tolist()}')
+        if index is not None:
+            q, qd = q[index], qd[index]
+            effort = effort[index] if effort.size else effort
+        tau = effort.copy() if effort.size else np.zeros(self.n)
+        return JointStateArrays(t_ns, q.copy(), qd.copy(), tau)
+
+    def command_from_bytes(self, data: bytes) -> Tuple[int, JointCommand]:
+        """(t_ns, JointCommand) in the joint order (core.joint_command's validation)."""
+        if len(data) >= 16 and bytes(data[:2]) == cdr.HEADER[:2]:
+            frame_len = cdr.string_length_at(data, 12)
+            for kind, layout in (('gains', self._gain_layout), ('both', self._plain_layout),
+                                 ('effort', self._plain_layout)):
+                fields = self._template(frame_len, kind).decode(data)
+                if fields is not None:
+                    arrays = [np.array(f) for f in fields]
+                    if kind == 'effort':
+                        arrays = [_EMPTY, _EMPTY, arrays[0]]
+                    return cdr.unpack_time(data, 4), layout.command(*arrays)
+        r = cdr.Reader(data)
+        t_ns, _ = cdr.read_header(r)
+        if self._names.match(r):
+            layout = self._plain_layout
+        elif self._gain_names.match(r):
+            layout = self._gain_layout
+        else:
+            key = r.strings_key()
+            layout = self._command_layout.get(key)
+            if layout is None:
+                names = [part.decode('utf-8', 'replace') for part in key.split(b'\x00')[:-1]]
+                layout = CommandLayout.of(self.joint_order, names)
+                self._command_layout[key] = layout
+        position, velocity, effort = r.f64_seqs(3)
+        return t_ns, layout.command(position, velocity, effort)
+
+
+def _with_frame(template: _ArrayTemplate, t_ns: int, arrays, frame_id: str) -> bytes:
+    """template.encode with the frame_id written into its (same-length) placeholder."""
+    buf = bytearray(template.encode(t_ns, arrays))
+    data = frame_id.encode('utf-8')
+    buf[16:16 + len(data)] = data
+    return bytes(buf)
+
+
+_EMPTY = np.zeros(0)
+
+
+_CODECS = {}
+
+
+def _codec(names: Sequence[str]) -> JointCodec:
+    key = tuple(names)
+    if key not in _CODECS:
+        _CODECS[key] = JointCodec(key)
+    return _CODECS[key]
+
+
 def joint_state_msg(t_ns: int, names: Sequence[str], q_rad, qd_radps, tau_nm) -> JointState:
-    _require_finite_out('joint state', q_rad, qd_radps, tau_nm)
-    msg = JointState()
-    msg.header.stamp = to_stamp(t_ns)
-    msg.name = list(names)
-    msg.position = [float(x) for x in q_rad]
-    msg.velocity = [float(x) for x in qd_radps]
-    msg.effort = [float(x) for x in tau_nm]
-    return msg
+    return deserialize_message(_codec(names).state_bytes(t_ns, q_rad, qd_radps, tau_nm),
+                               JointState)
 
 
 def joint_state_from_msg(msg: JointState, joint_order: Sequence[str]) -> JointStateArrays:
-    """Reorder into joint_order; position and velocity required, effort optional."""
-    names = list(msg.name)
-    if sorted(names) != sorted(joint_order) or len(set(names)) != len(names):
-        raise MessageError(f'joint state names {names} are not the joints {list(joint_order)}')
-    n = len(names)
-    index = [names.index(name) for name in joint_order]
-    q = _finite(msg.position, 'joint state position', (n,))[index]
-    qd = _finite(msg.velocity, 'joint state velocity', (n,))[index]
-    tau = np.zeros(n) if len(msg.effort) == 0 else \
-        _finite(msg.effort, 'joint state effort', (n,))[index]
-    return JointStateArrays(stamp_ns(msg.header.stamp), q, qd, tau)
+    return _codec(joint_order).state_from_bytes(serialize_message(msg))
 
 
 def joint_command_msg(t_ns: int, names: Sequence[str], effort_nm,
                       q_des_rad=None, qd_des_radps=None, kp=None, kd=None) -> JointState:
     """A joint command (see core.joint_command): effort required, targets optional; kp, kd
     (all joints, both targets needed) travel as `<joint>/gains` entries."""
-    _require_finite_out('joint command', effort_nm, q_des_rad, qd_des_radps, kp, kd)
-    command = JointCommand(np.asarray(effort_nm, float),
-                           None if q_des_rad is None else np.asarray(q_des_rad, float),
-                           None if qd_des_radps is None else np.asarray(qd_des_radps, float),
-                           None if kp is None else np.asarray(kp, float),
-                           None if kd is None else np.asarray(kd, float))
-    msg = JointState()
-    msg.header.stamp = to_stamp(t_ns)
-    msg.name, msg.position, msg.velocity, msg.effort = command_message_fields(names, command)
-    return msg
+    command = JointCommand(*(None if a is None else np.asarray(a, dtype=float)
+                             for a in (effort_nm, q_des_rad, qd_des_radps, kp, kd)))
+    return deserialize_message(_codec(names).command_bytes(t_ns, command), JointState)
 
 
 def joint_command_from_msg(msg: JointState, joint_order: Sequence[str]):
     """(t_ns, JointCommand) in joint_order; raises MessageError."""
-    command = validate_joint_command(joint_order, msg.name, msg.position, msg.velocity,
-                                     msg.effort)
-    return stamp_ns(msg.header.stamp), command
+    return _codec(joint_order).command_from_bytes(serialize_message(msg))
 
 
 # ---- IMU ----------------------------------------------------------------------------------
+class _FloatBlock:
+    """A stamped message that is a header, `strings` fixed strings and one contiguous block
+    of float64 (Imu: one string, 37 doubles; Odometry: two strings, 85 doubles), one
+    template per string lengths (cached)."""
+
+    def __init__(self, strings: int, count: int) -> None:
+        self.strings, self.count = strings, count
+        self._unpack = struct.Struct(f'<{count}d')
+        self._layouts = {}
+
+    def _layout(self, lengths: Tuple[int, ...]):
+        layout = self._layouts.get(lengths)
+        if layout is None:
+            items = [('time', 0)] + [('string', n) for n in lengths] + [('f64', self.count)]
+            offsets, size = cdr.layout(items)
+            layout = self._layouts[lengths] = (offsets[-1], size)
+        return layout
+
+    def encode(self, t_ns: int, texts: Sequence[str], values: np.ndarray) -> bytes:
+        w = cdr.Writer()
+        w.time_ns(t_ns)
+        for text in texts:
+            w.string(text)
+        w.f64(values)
+        return bytes(w)
+
+    def decode(self, data) -> Tuple[int, tuple]:
+        """(stamp ns, the doubles as a tuple). Raises MessageError when malformed."""
+        if len(data) < 16 or bytes(data[:2]) != cdr.HEADER[:2]:
+            raise MessageError('not a little-endian CDR message')
+        lengths, offset = [], 12
+        for _ in range(self.strings):
+            n = cdr.string_length_at(data, offset)
+            lengths.append(n)
+            offset = cdr._align(offset + 4 + n + 1, 4)
+        values_offset, size = self._layout(tuple(lengths))
+        if len(data) < size:
+            raise MessageError(f'message truncated: {len(data)} bytes, expected {size}')
+        return cdr.unpack_time(data, 4), self._unpack.unpack_from(data, values_offset)
+
+
+_IMU = _FloatBlock(1, 37)
+_ODOMETRY = _FloatBlock(2, 85)
+_ZEROS9 = np.zeros(9)
+
+
+def imu_bytes(t_ns: int, reading: ImuReading, frame_id: str = BODY_FRAME) -> bytes:
+    values = np.concatenate([reading.quat_xyzw, _ZEROS9, reading.w_body_radps, _ZEROS9,
+                             reading.specific_force_body_mps2, _ZEROS9])
+    if not math.isfinite(values.sum()):
+        raise MessageError('refusing to publish non-finite IMU')
+    return _IMU.encode(t_ns, (frame_id,), values)
+
+
+def imu_from_bytes(data: bytes) -> ImuReading:
+    """Orientation must be a finite unit quaternion (a NaN or all-zero quaternion is not a
+    level robot: it is refused), rates and specific force finite."""
+    t_ns, values = _IMU.decode(data)
+    if not _all_finite(values):
+        raise MessageError(f'IMU message is not finite: orientation {list(values[0:4])}, '
+                           f'rate {list(values[13:16])}, acceleration {list(values[25:28])}')
+    quat = _unit_quaternion(np.array(values[0:4]), 'IMU orientation')
+    return ImuReading(t_ns / NS_PER_S, quat, np.array(values[13:16]),
+                      np.array(values[25:28]))
+
+
 def imu_msg(t_ns: int, reading: ImuReading, frame_id: str = BODY_FRAME) -> Imu:
-    _require_finite_out('IMU', reading.quat_xyzw, reading.w_body_radps,
-                        reading.specific_force_body_mps2)
-    msg = Imu()
-    msg.header.stamp = to_stamp(t_ns)
-    msg.header.frame_id = frame_id
-    x, y, z, w = (float(v) for v in reading.quat_xyzw)
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = x, y, z, w
-    a, b, c = (float(v) for v in reading.w_body_radps)
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = a, b, c
-    a, b, c = (float(v) for v in reading.specific_force_body_mps2)
-    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = a, b, c
-    return msg
+    return deserialize_message(imu_bytes(t_ns, reading, frame_id), Imu)
 
 
 def imu_from_msg(msg: Imu) -> ImuReading:
-    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-    quat = _finite([o.x, o.y, o.z, o.w], 'IMU orientation', (4,))
-    norm = np.linalg.norm(quat)
-    if abs(norm - 1.0) > 1e-3:
-        raise MessageError(f'IMU orientation {quat.tolist()} is not a unit quaternion')
-    return ImuReading(stamp_ns(msg.header.stamp) / NS_PER_S, quat / norm,
-                      _finite([w.x, w.y, w.z], 'IMU angular velocity', (3,)),
-                      _finite([a.x, a.y, a.z], 'IMU linear acceleration', (3,)))
+    return imu_from_bytes(serialize_message(msg))
 
 
-# ---- odometry (estimate, ground truth) ----------------------------------------------------
+# ---- odometry (estimate, ground truth, MPC reference) -------------------------------------
 @dataclass(frozen=True)
 class BodyState:
     """Body pose and twist at t_ns: p_world m, quat_xyzw world <- body, R_world_body,
@@ -199,131 +466,143 @@ class BodyState:
     velocity_std_mps: np.ndarray
 
 
-def odometry_msg(t_ns: int, p_world, quat_xyzw, v_world, w_body, position_std_m=None,
-                 velocity_std_mps=None, frame_id: str = ODOM_FRAME,
-                 child_frame_id: str = BODY_FRAME) -> Odometry:
-    """REP 105 odometry: pose in frame_id, twist in the body frame (v_world rotated)."""
-    _require_finite_out('odometry', p_world, quat_xyzw, v_world, w_body, position_std_m,
-                        velocity_std_mps)
+def odometry_bytes(t_ns: int, p_world, quat_xyzw, v_world, w_body, position_std_m=None,
+                   velocity_std_mps=None, frame_id: str = ODOM_FRAME,
+                   child_frame_id: str = BODY_FRAME, R_world_body=None) -> bytes:
+    """REP 105 odometry: pose in frame_id, twist in the body frame (v_world rotated by R^T;
+    pass R_world_body when the caller has it)."""
     quat = np.asarray(quat_xyzw, dtype=float)
-    R = Rotation.from_quat(quat).as_matrix()
-    v_body = R.T @ np.asarray(v_world, dtype=float)
-    msg = Odometry()
-    msg.header.stamp = to_stamp(t_ns)
-    msg.header.frame_id = frame_id
-    msg.child_frame_id = child_frame_id
-    pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p_world)
-    (pose.orientation.x, pose.orientation.y, pose.orientation.z,
-     pose.orientation.w) = (float(v) for v in quat)
-    twist = msg.twist.twist
-    twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in v_body)
-    twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in w_body)
-    pose_cov = np.zeros(36)
-    twist_cov = np.zeros(36)
+    R = so3.matrix_from_quat(quat) if R_world_body is None else R_world_body
+    values = np.zeros(85)
+    values[0:3] = p_world
+    values[3:7] = quat
     if position_std_m is not None:
-        pose_cov[[0, 7, 14]] = np.square(position_std_m)
+        values[[7, 14, 21]] = np.square(position_std_m)
+    values[43:46] = R.T @ np.asarray(v_world, dtype=float)
+    values[46:49] = w_body
     if velocity_std_mps is not None:
-        twist_cov[[0, 7, 14]] = np.square(velocity_std_mps)
-    msg.pose.covariance = pose_cov.tolist()
-    msg.twist.covariance = twist_cov.tolist()
-    return msg
+        values[[49, 56, 63]] = np.square(velocity_std_mps)
+    if not math.isfinite(values.sum()):
+        raise MessageError('refusing to publish non-finite odometry')
+    return _ODOMETRY.encode(t_ns, (frame_id, child_frame_id), values)
+
+
+def odometry_from_bytes(data: bytes) -> BodyState:
+    t_ns, values = _ODOMETRY.decode(data)
+    if not _all_finite(values):
+        raise MessageError(f'odometry is not finite: {list(values[0:7])}, '
+                           f'{list(values[43:49])}')
+    values = np.array(values)
+    quat = _unit_quaternion(values[3:7], 'odometry orientation')
+    R = so3.matrix_from_quat(quat)
+    return BodyState(t_ns, values[0:3], quat, R, R @ values[43:46], values[46:49],
+                     np.sqrt(np.abs(values[[7, 14, 21]])),
+                     np.sqrt(np.abs(values[[49, 56, 63]])))
+
+
+def odometry_msg(*args, **kwargs) -> Odometry:
+    return deserialize_message(odometry_bytes(*args, **kwargs), Odometry)
 
 
 def odometry_from_msg(msg: Odometry) -> BodyState:
-    pose, twist = msg.pose.pose, msg.twist.twist
-    p = _finite([pose.position.x, pose.position.y, pose.position.z], 'odometry position', (3,))
-    quat = _finite([pose.orientation.x, pose.orientation.y, pose.orientation.z,
-                    pose.orientation.w], 'odometry orientation', (4,))
-    norm = np.linalg.norm(quat)
-    if abs(norm - 1.0) > 1e-3:
-        raise MessageError(f'odometry orientation {quat.tolist()} is not a unit quaternion')
-    quat = quat / norm
-    v_body = _finite([twist.linear.x, twist.linear.y, twist.linear.z], 'odometry linear twist',
-                     (3,))
-    w_body = _finite([twist.angular.x, twist.angular.y, twist.angular.z],
-                     'odometry angular twist', (3,))
-    pose_cov = _finite(msg.pose.covariance, 'odometry pose covariance', (36,))
-    twist_cov = _finite(msg.twist.covariance, 'odometry twist covariance', (36,))
-    R = Rotation.from_quat(quat).as_matrix()
-    return BodyState(stamp_ns(msg.header.stamp), p, quat, R, R @ v_body, w_body,
-                     np.sqrt(np.abs(pose_cov[[0, 7, 14]])),
-                     np.sqrt(np.abs(twist_cov[[0, 7, 14]])))
+    return odometry_from_bytes(serialize_message(msg))
 
 
 # ---- contact plan -------------------------------------------------------------------------
-def contact_plan_msg(plan: ContactPlan) -> JointTrajectory:
+_LEG_NAMES = cdr.serialized_strings(LEGS)
+_LEG_KEY = cdr.strings_key_of(LEGS)
+
+
+def contact_plan_bytes(plan: ContactPlan) -> bytes:
     _require_finite_out('contact plan', plan.progress, plan.duration_s)
-    msg = JointTrajectory()
-    msg.header.stamp = to_stamp(plan.t_ns)
-    msg.header.frame_id = plan.gait
-    msg.joint_names = list(LEGS)
-    for k in range(plan.stance.shape[0]):
-        point = JointTrajectoryPoint()
-        point.positions = [1.0 if s else 0.0 for s in plan.stance[k]]
-        point.velocities = [float(x) for x in plan.progress[k]]
-        point.effort = [float(x) for x in plan.duration_s[k]]
-        point.time_from_start = to_duration(k * plan.step_ns)
-        msg.points.append(point)
-    return msg
+    w = cdr.Writer()
+    w.header(plan.t_ns, plan.gait)
+    w.raw(_LEG_NAMES)
+    points = plan.stance.shape[0]
+    w.u32(points)
+    stance = plan.stance.astype(float)
+    for k in range(points):
+        w.f64_seq(stance[k])
+        w.f64_seq(plan.progress[k])
+        w.u32(0)                              # accelerations: none
+        w.f64_seq(plan.duration_s[k])
+        w.time_ns(k * plan.step_ns)
+    return bytes(w)
+
+
+def contact_plan_from_bytes(data: bytes) -> ContactPlan:
+    r = cdr.Reader(data)
+    t_ns, gait = cdr.read_header(r)
+    if r.strings_key() != _LEG_KEY:
+        raise MessageError(f'contact plan joint_names must be {list(LEGS)}')
+    if not gait:
+        raise MessageError('contact plan names no gait (header.frame_id is empty)')
+    points = r.u32()
+    if not 2 <= points <= 10_000:
+        raise MessageError(f'contact plan has {points} points, expected >= 2')
+    rows, times = [], np.empty(points, dtype=np.int64)
+    for k in range(points):
+        stance, progress, _, duration = r.f64_seqs(4)
+        rows += (stance, progress, duration)
+        times[k] = r.time_ns()
+    if any(row.size != NUM_LEGS for row in rows):
+        raise MessageError(f'contact plan points must carry {NUM_LEGS} stance flags, '
+                           f'progresses and durations')
+    values = np.concatenate(rows).reshape(points, 3, NUM_LEGS)
+    if not np.isfinite(values).all():
+        raise MessageError('contact plan is not finite')
+    flags, progress, duration = values[:, 0], values[:, 1], values[:, 2]
+    if not np.all((flags == 0.0) | (flags == 1.0)):
+        raise MessageError(f'contact plan stance flags must be 0 or 1, got {flags.tolist()}')
+    if np.any(progress < 0.0) or np.any(progress > 1.0):
+        raise MessageError(f'contact plan progress outside [0, 1]: {progress.tolist()}')
+    if np.any(duration <= 0.0):
+        raise MessageError(f'contact plan durations must be > 0, got {duration.tolist()}')
+    step = int(times[1])
+    if step <= 0 or np.any(times != np.arange(points) * step):
+        raise MessageError('contact plan points must be evenly spaced from 0')
+    return ContactPlan(t_ns, gait, step, flags > 0.5, progress.copy(), duration.copy())
+
+
+def contact_plan_msg(plan: ContactPlan) -> JointTrajectory:
+    return deserialize_message(contact_plan_bytes(plan), JointTrajectory)
 
 
 def contact_plan_from_msg(msg: JointTrajectory) -> ContactPlan:
-    if list(msg.joint_names) != list(LEGS):
-        raise MessageError(f'contact plan joint_names {list(msg.joint_names)} must be '
-                           f'{list(LEGS)}')
-    if not msg.header.frame_id:
-        raise MessageError('contact plan names no gait (header.frame_id is empty)')
-    if len(msg.points) < 2:
-        raise MessageError(f'contact plan has {len(msg.points)} points, expected >= 2')
-    stance, progress, duration = [], [], []
-    for k, point in enumerate(msg.points):
-        flags = _finite(point.positions, f'contact plan point {k} positions', (NUM_LEGS,))
-        if not np.all((flags == 0.0) | (flags == 1.0)):
-            raise MessageError(f'contact plan point {k} stance flags {flags.tolist()} '
-                               f'must be 0 or 1')
-        values = _finite(point.velocities, f'contact plan point {k} velocities', (NUM_LEGS,))
-        if np.any(values < 0.0) or np.any(values > 1.0):
-            raise MessageError(f'contact plan point {k} progress {values.tolist()} outside '
-                               f'[0, 1]')
-        lengths = _finite(point.effort, f'contact plan point {k} effort', (NUM_LEGS,))
-        if np.any(lengths <= 0.0):
-            raise MessageError(f'contact plan point {k} durations {lengths.tolist()} must '
-                               f'be > 0')
-        if duration_ns(point.time_from_start) != k * duration_ns(msg.points[1].time_from_start):
-            raise MessageError('contact plan points must be evenly spaced from 0')
-        stance.append(flags > 0.5)
-        progress.append(values)
-        duration.append(lengths)
-    step = duration_ns(msg.points[1].time_from_start)
-    if step <= 0:
-        raise MessageError('contact plan step must be > 0')
-    return ContactPlan(stamp_ns(msg.header.stamp), msg.header.frame_id, step,
-                       np.array(stance), np.array(progress), np.array(duration))
+    return contact_plan_from_bytes(serialize_message(msg))
 
 
 # ---- footholds ----------------------------------------------------------------------------
-def footholds_msg(t_ns: int, footholds_world, frame_id: str = ODOM_FRAME) -> PoseArray:
-    points = np.asarray(footholds_world, dtype=float)
+def footholds_bytes(t_ns: int, footholds_world, frame_id: str = ODOM_FRAME) -> bytes:
+    points = np.asarray(footholds_world, dtype=float).reshape(NUM_LEGS, 3)
     _require_finite_out('footholds', points)
-    msg = PoseArray()
-    msg.header.stamp = to_stamp(t_ns)
-    msg.header.frame_id = frame_id
-    for point in points.reshape(NUM_LEGS, 3):
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in point)
-        pose.orientation.w = 1.0
-        msg.poses.append(pose)
-    return msg
+    w = cdr.Writer()
+    w.header(t_ns, frame_id)
+    w.u32(NUM_LEGS)
+    poses = np.zeros((NUM_LEGS, 7))
+    poses[:, 0:3] = points
+    poses[:, 6] = 1.0                       # orientation identity
+    w.f64(poses)
+    return bytes(w)
+
+
+def footholds_from_bytes(data: bytes):
+    """(t_ns, (4, 3) world points)."""
+    r = cdr.Reader(data)
+    t_ns, _ = cdr.read_header(r)
+    count = r.u32()
+    if count != NUM_LEGS:
+        raise MessageError(f'footholds has {count} poses, expected {NUM_LEGS}')
+    poses = _finite(r.f64(7 * NUM_LEGS), 'footholds', 7 * NUM_LEGS).reshape(NUM_LEGS, 7)
+    return t_ns, poses[:, 0:3].copy()
+
+
+def footholds_msg(t_ns: int, footholds_world, frame_id: str = ODOM_FRAME) -> PoseArray:
+    return deserialize_message(footholds_bytes(t_ns, footholds_world, frame_id), PoseArray)
 
 
 def footholds_from_msg(msg: PoseArray):
-    """(t_ns, (4, 3) world points)."""
-    if len(msg.poses) != NUM_LEGS:
-        raise MessageError(f'footholds has {len(msg.poses)} poses, expected {NUM_LEGS}')
-    points = _finite([[p.position.x, p.position.y, p.position.z] for p in msg.poses],
-                     'footholds', (NUM_LEGS, 3))
-    return stamp_ns(msg.header.stamp), points
+    return footholds_from_bytes(serialize_message(msg))
 
 
 # ---- ground reaction forces ---------------------------------------------------------------
@@ -341,39 +620,86 @@ class GrfPlan:
         return self.t_ns + self.step_ns
 
 
-def grf_msg(plan: GrfPlan, frame_id: str = ODOM_FRAME) -> JointTrajectory:
+_GRF_NAMES = cdr.serialized_strings(GRF_NAMES)
+_GRF_KEY = cdr.strings_key_of(GRF_NAMES)
+
+
+def _force_points_bytes(t_ns: int, forces: np.ndarray, step_ns: int, frame_id: str) -> bytes:
+    w = cdr.Writer()
+    w.header(t_ns, frame_id)
+    w.raw(_GRF_NAMES)
+    w.u32(forces.shape[0])
+    for k, step in enumerate(forces):
+        w.u32(0)                              # positions
+        w.u32(0)                              # velocities
+        w.u32(0)                              # accelerations
+        w.f64_seq(step.reshape(-1))
+        w.time_ns(k * step_ns)
+    return bytes(w)
+
+
+def _force_points_from_bytes(data: bytes, label: str):
+    r = cdr.Reader(data)
+    t_ns, _ = cdr.read_header(r)
+    if r.strings_key() != _GRF_KEY:
+        raise MessageError(f'{label} joint_names must be {list(GRF_NAMES)}')
+    points = r.u32()
+    if not 1 <= points <= 10_000:
+        raise MessageError(f'{label} has {points} points')
+    rows, times = [], np.empty(points, dtype=np.int64)
+    for k in range(points):
+        rows.append(r.f64_seqs(4)[3])
+        times[k] = r.time_ns()
+    if any(row.size != 3 * NUM_LEGS for row in rows):
+        raise MessageError(f'{label} points must carry {3 * NUM_LEGS} efforts')
+    forces = np.concatenate(rows).reshape(points, NUM_LEGS, 3)
+    if not np.isfinite(forces).all():
+        raise MessageError(f'{label} is not finite')
+    return t_ns, forces, times
+
+
+def grf_bytes(plan: GrfPlan, frame_id: str = ODOM_FRAME) -> bytes:
     forces = np.asarray(plan.forces_world, dtype=float)
     _require_finite_out('GRFs', forces)
     if forces.ndim != 3 or forces.shape[0] < 2 or forces.shape[1:] != (NUM_LEGS, 3):
         raise MessageError(f'GRF plan must have shape (K >= 2, 4, 3), got {forces.shape}')
-    msg = JointTrajectory()
-    msg.header.stamp = to_stamp(plan.t_ns)
-    msg.header.frame_id = frame_id
-    msg.joint_names = list(GRF_NAMES)
-    for k, step in enumerate(forces):
-        point = JointTrajectoryPoint()
-        point.effort = [float(x) for x in step.reshape(-1)]
-        point.time_from_start = to_duration(k * plan.step_ns)
-        msg.points.append(point)
-    return msg
+    return _force_points_bytes(plan.t_ns, forces, plan.step_ns, frame_id)
+
+
+def grf_from_bytes(data: bytes) -> GrfPlan:
+    t_ns, forces, times = _force_points_from_bytes(data, 'GRF message')
+    if forces.shape[0] < 2:
+        raise MessageError(f'GRF message has {forces.shape[0]} points, expected >= 2')
+    step = int(times[1])
+    if step <= 0:
+        raise MessageError('GRF step (points[1].time_from_start) must be > 0')
+    return GrfPlan(t_ns, step, forces)
+
+
+def grf_msg(plan: GrfPlan, frame_id: str = ODOM_FRAME) -> JointTrajectory:
+    return deserialize_message(grf_bytes(plan, frame_id), JointTrajectory)
 
 
 def grf_from_msg(msg: JointTrajectory) -> GrfPlan:
-    if tuple(msg.joint_names) != GRF_NAMES:
-        raise MessageError(f'GRF joint_names {list(msg.joint_names)} must be {list(GRF_NAMES)}')
-    if len(msg.points) < 2:
-        raise MessageError(f'GRF message has {len(msg.points)} points, expected >= 2')
-    step = duration_ns(msg.points[1].time_from_start)
-    if step <= 0:
-        raise MessageError('GRF step (points[1].time_from_start) must be > 0')
-    forces = np.array([_finite(p.effort, f'GRF point {k} effort', (3 * NUM_LEGS,))
-                       for k, p in enumerate(msg.points)]).reshape(-1, NUM_LEGS, 3)
-    return GrfPlan(stamp_ns(msg.header.stamp), step, forces)
+    return grf_from_bytes(serialize_message(msg))
 
 
-# ---- commands and pushes ------------------------------------------------------------------
+def foot_forces_bytes(t_ns: int, forces_world, frame_id: str = ODOM_FRAME) -> bytes:
+    """ground_truth/foot_forces: (4, 3) world-frame forces on the feet as one grf point."""
+    forces = np.asarray(forces_world, dtype=float).reshape(1, NUM_LEGS, 3)
+    _require_finite_out('foot forces', forces)
+    return _force_points_bytes(t_ns, forces, 0, frame_id)
+
+
+def foot_forces_from_bytes(data: bytes):
+    """(t_ns, (4, 3) forces N)."""
+    t_ns, forces, _ = _force_points_from_bytes(data, 'foot forces')
+    return t_ns, forces[0]
+
+
+# ---- commands and pushes (user topics: typed, low rate) -----------------------------------
 def command_from_twist(msg: Twist, height_m: float) -> Command:
-    values = _finite([msg.linear.x, msg.linear.y, msg.angular.z], 'cmd_vel', (3,))
+    values = _finite(np.array([msg.linear.x, msg.linear.y, msg.angular.z]), 'cmd_vel', 3)
     return Command(vx=float(values[0]), vy=float(values[1]), yaw_rate=float(values[2]),
                    height_m=float(height_m))
 
@@ -398,4 +724,4 @@ def push_msg(t_ns: int, force_world_n, frame_id: str = ODOM_FRAME) -> WrenchStam
 def push_from_msg(msg: WrenchStamped) -> np.ndarray:
     """(3,) world-frame force (N); the torque is ignored (the push acts at the body origin)."""
     force = msg.wrench.force
-    return _finite([force.x, force.y, force.z], 'push force', (3,))
+    return _finite(np.array([force.x, force.y, force.z]), 'push force', 3)

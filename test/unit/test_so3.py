@@ -77,3 +77,20 @@ def test_project_returns_the_nearest_rotation():
     P = so3.project(noisy)
     np.testing.assert_allclose(P.T @ P, np.eye(3), atol=1e-12)
     assert np.linalg.norm(P - R) < 2e-3
+
+
+def test_quaternion_conversions_agree_with_scipy_everywhere_including_near_pi():
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(11)
+    rotations = [rng.normal(size=3) for _ in range(200)]
+    rotations += [np.pi * a / np.linalg.norm(a) * (1 - 1e-9) for a in rng.normal(size=(20, 3))]
+    rotations += [np.array([np.pi, 0, 0]), np.array([0, np.pi, 0]), np.zeros(3)]
+    for rotvec in rotations:
+        R = Rotation.from_rotvec(rotvec).as_matrix()
+        q = so3.quat_from_matrix(R)
+        assert q[3] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-12
+        np.testing.assert_allclose(so3.matrix_from_quat(q), R, atol=1e-12)
+        reference = Rotation.from_matrix(R).as_quat()
+        reference = -reference if reference[3] < 0 else reference
+        if reference[3] > 1e-6:          # at w = 0, q and -q are both valid
+            np.testing.assert_allclose(q, reference, atol=1e-9)
