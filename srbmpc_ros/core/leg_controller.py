@@ -1,31 +1,39 @@
 """The leg layer between the MPC and the joints (pure numpy): stance legs turn the MPC's
 ground reaction forces into joint torques through the leg Jacobians, swing legs track a
-smooth swing curve to their foothold with a Cartesian PD plus a joint PD on its IK.
+smooth swing curve to their foothold. It runs at the sensor rate (e.g. 500 Hz) and sends a
+joint command (core.joint_command) that the executing backend applies at its own, faster
+rate (1 kHz physics or CAN cycle): feed-forward torques plus position/velocity targets with
+gains chosen per leg.
 
 Per leg i, with the body estimate (p, v world; R world <- body; w body), q, qd the leg's
 joints, r = FK(q) and J = dFK/dq (body frame):
-- stance: tau = -J^T R^T f_i - kd_stance qd                     (f_i world, from the MPC)
+- stance: effort = -J^T R^T f_i (f_i world, from the MPC); gains kp = 0 and kd =
+          stance_joint_kd towards qd_des = 0 (joint damping applied by the backend);
 - swing:  p_d, v_d from core.swing (world frame, lift-off point -> foothold + foot radius);
           r_d = R^T (p_d - p),  v_rd = R^T (v_d - v) - w x r_d    (desired foot, body frame)
-          tau = J^T (Kp (r_d - r) + Kd (v_rd - J qd)) + kp_j (IK(r_d) - q) - kd_j qd
-The result is the `effort` of a joint command with no position or velocity targets, so the
-executing node applies it unchanged (see core.joint_command): tau = clamp(effort).
+          effort = J^T (Kp (r_d - r) + Kd (v_rd - J qd))          (Cartesian PD, this rate)
+          targets q_des = IK(r_d), qd_des = J(q_des)^-1 v_rd with gains swing_joint_kp/kd (joint
+          PD at the backend's rate).
+The backend computes tau = clamp(effort + kp (q_des - q) + kd (qd_des - qd)).
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from typing import Optional
 
 import numpy as np
 
 from ..errors import ConfigError
-from .leg_kinematics import NUM_JOINTS, LegKinematics, leg_slice, stance_torques
+from .joint_command import JointCommand
+from .leg_kinematics import JOINTS_PER_LEG, NUM_JOINTS, LegKinematics
 from .legs import NUM_LEGS
 from .robot import RobotModel
-from .swing import SwingTrajectory
+from .swing import swing_samples
 
 
 @dataclass(frozen=True)
 class LegControllerGains:
     """Gains of the leg layer (robot description `leg_controller`). Cartesian gains (3,)
-    N/m and N s/m in the body frame; joint gains N m/rad and N m s/rad."""
+    N/m and N s/m in the body frame; joint gains N m/rad and N m s/rad (sent with the
+    command, applied by the backend)."""
 
     swing_apex_height_m: float = 0.05
     swing_kp_cartesian_npm: tuple = (300.0, 300.0, 300.0)
@@ -33,6 +41,20 @@ class LegControllerGains:
     swing_joint_kp: float = 5.0
     swing_joint_kd: float = 0.2
     stance_joint_kd: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm'):
+            value = tuple(float(x) for x in getattr(self, name))
+            if len(value) != 3 or not all(np.isfinite(value)) or min(value) < 0.0:
+                raise ConfigError(f'leg controller {name} must be 3 finite values >= 0, '
+                                  f'got {getattr(self, name)!r}')
+            object.__setattr__(self, name, value)
+        for name in ('swing_apex_height_m', 'swing_joint_kp', 'swing_joint_kd',
+                     'stance_joint_kd'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ConfigError(f'leg controller {name} must be finite and >= 0, got '
+                                  f'{value!r}')
 
     @staticmethod
     def from_robot(robot: RobotModel) -> 'LegControllerGains':
@@ -42,17 +64,19 @@ class LegControllerGains:
         if unknown:
             raise ConfigError(f'robot {robot.name!r}: unknown leg_controller settings '
                               f'{unknown}; known: {sorted(known)}')
-        for key in ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm'):
-            if key in section:
-                section[key] = tuple(float(x) for x in section[key])
         return LegControllerGains(**section)
+
+    def with_values(self, **values) -> 'LegControllerGains':
+        """A copy with some gains changed (validated)."""
+        return replace(self, **values)
 
 
 @dataclass(frozen=True)
 class LegInputs:
     """One tick's inputs. q, qd (12,) joint order; p_world, v_world, w_body (3,) and
     R_world_body (3, 3) from the estimate; contact (4,) bool; swing_progress (4,) in [0, 1];
-    swing_duration_s (4,); footholds_world (4, 3) ground points; forces_world (4, 3) GRFs."""
+    swing_duration_s (4,); footholds_world (4, 3) ground points; forces_world (4, 3) GRFs;
+    swing_height_m: apex above the higher end point (None: the gains' value)."""
 
     q_rad: np.ndarray
     qd_radps: np.ndarray
@@ -65,56 +89,105 @@ class LegInputs:
     swing_duration_s: np.ndarray
     footholds_world: np.ndarray
     forces_world: np.ndarray
+    swing_height_m: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class LegOutput:
+    """The joint command, and which legs had a non-finite result that was replaced by joint
+    damping (nonfinite (4,) bool: a bug or a degenerate input, counted by the node)."""
+
+    command: JointCommand
+    nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(NUM_LEGS, dtype=bool))
 
 
 class LegController:
-    """Stance and swing torques. Keeps the lift-off point of each swing (reset(t) forgets)."""
+    """Stance and swing commands. Keeps the lift-off point of each swing (reset(t) forgets)."""
 
     def __init__(self, kinematics: LegKinematics, gains: LegControllerGains,
                  foot_radius_m: float, torque_limit_nm: np.ndarray) -> None:
         self.kinematics = kinematics
-        self.gains = gains
         self.foot_radius_m = float(foot_radius_m)
         self.torque_limit_nm = np.asarray(torque_limit_nm, dtype=float)
         if self.torque_limit_nm.shape != (NUM_JOINTS,):
             raise ConfigError(f'torque_limit_nm must have {NUM_JOINTS} entries')
-        self._kp = np.asarray(gains.swing_kp_cartesian_npm, dtype=float)
-        self._kd = np.asarray(gains.swing_kd_cartesian_nspm, dtype=float)
+        self.set_gains(gains)
         self.reset(0.0)
 
+    def set_gains(self, gains: LegControllerGains) -> None:
+        """Live-tunable: takes effect at the next update."""
+        self.gains = gains
+        self._kp = np.asarray(gains.swing_kp_cartesian_npm, dtype=float)
+        self._kd = np.asarray(gains.swing_kd_cartesian_nspm, dtype=float)
+
     def reset(self, t_s: float) -> None:
-        self._lift_off = [None] * NUM_LEGS
+        self._lift_off = np.zeros((NUM_LEGS, 3))
+        self._swinging = np.zeros(NUM_LEGS, dtype=bool)
 
-    def damping(self, qd_radps: np.ndarray, kd: float) -> np.ndarray:
-        """Safe output: joint damping torques -kd qd (12,), clamped."""
-        return np.clip(-kd * np.asarray(qd_radps, float), -self.torque_limit_nm,
-                       self.torque_limit_nm)
+    def damping(self, q_rad: np.ndarray, kd: float) -> JointCommand:
+        """Safe output: joint damping tau = -kd qd, applied by the backend at its rate."""
+        q = np.asarray(q_rad, dtype=float)
+        return JointCommand(np.zeros(NUM_JOINTS), q.copy(), np.zeros(NUM_JOINTS),
+                            np.zeros(NUM_JOINTS), np.full(NUM_JOINTS, float(kd)))
 
-    def update(self, t_s: float, x: LegInputs) -> np.ndarray:
-        """Joint torques (12,) N m, clamped to the torque limits; never NaN."""
+    def update(self, t_s: float, x: LegInputs) -> LegOutput:
+        """The joint command (effort clamped to the torque limits); never NaN."""
         g = self.gains
-        q = np.asarray(x.q_rad, float)
-        qd = np.asarray(x.qd_radps, float)
-        R = np.asarray(x.R_world_body, float)
-        tau = np.zeros(NUM_JOINTS)
-        for i in range(NUM_LEGS):
-            s = leg_slice(i)
-            J = self.kinematics.jacobian(i, q[s])
-            r = self.kinematics.foot_position(i, q[s])
-            if x.contact[i]:
-                self._lift_off[i] = None
-                tau[s] = stance_torques(J, R, x.forces_world[i]) - g.stance_joint_kd * qd[s]
-                continue
-            if self._lift_off[i] is None:
-                self._lift_off[i] = x.p_world + R @ r
-            target = np.asarray(x.footholds_world[i], float) + [0.0, 0.0, self.foot_radius_m]
-            curve = SwingTrajectory(self._lift_off[i], target, g.swing_apex_height_m,
-                                    max(float(x.swing_duration_s[i]), 1e-3))
-            sample = curve.sample(float(np.clip(x.swing_progress[i], 0.0, 1.0)))
-            r_d = R.T @ (sample.p_world - x.p_world)
-            v_rd = R.T @ (sample.v_world_mps - x.v_world) - np.cross(x.w_body, r_d)
-            force = self._kp * (r_d - r) + self._kd * (v_rd - J @ qd[s])
-            q_ik = self.kinematics.inverse(i, r_d)
-            tau[s] = J.T @ force + g.swing_joint_kp * (q_ik - q[s]) - g.swing_joint_kd * qd[s]
-        tau = np.where(np.isfinite(tau), tau, 0.0)
-        return np.clip(tau, -self.torque_limit_nm, self.torque_limit_nm)
+        q = np.asarray(x.q_rad, dtype=float)
+        qd = np.asarray(x.qd_radps, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
+        R = np.asarray(x.R_world_body, dtype=float)
+        p = np.asarray(x.p_world, dtype=float)
+        contact = np.asarray(x.contact, dtype=bool)
+        feet, J = self.kinematics.kinematics(q)
+        # stance: -J^T R^T f (f R = (R^T f)^T row-wise)
+        f_body = np.asarray(x.forces_world, dtype=float) @ R
+        effort = -np.einsum('lij,li->lj', J, f_body)
+        kp = np.zeros((NUM_LEGS, 3))
+        kd = np.full((NUM_LEGS, 3), g.stance_joint_kd)
+        q_des = q.reshape(NUM_LEGS, 3).copy()
+        qd_des = np.zeros((NUM_LEGS, 3))
+        swing = ~contact
+        starting = swing & ~self._swinging
+        if starting.any():
+            self._lift_off[starting] = p + feet[starting] @ R.T
+        self._swinging = swing
+        if swing.any():
+            legs = np.flatnonzero(swing)
+            target = np.asarray(x.footholds_world, dtype=float)[legs] + \
+                [0.0, 0.0, self.foot_radius_m]
+            height = g.swing_apex_height_m if x.swing_height_m is None else x.swing_height_m
+            p_d, v_d, _ = swing_samples(self._lift_off[legs], target, height,
+                                        np.maximum(np.asarray(x.swing_duration_s)[legs], 1e-3),
+                                        np.clip(np.asarray(x.swing_progress)[legs], 0.0, 1.0))
+            r_d = (p_d - p) @ R
+            v_rd = (v_d - np.asarray(x.v_world, dtype=float)) @ R - \
+                np.cross(np.asarray(x.w_body, dtype=float), r_d)
+            J_s = J[legs]
+            v_foot = np.einsum('lij,lj->li', J_s, qd[legs])
+            force = self._kp * (r_d - feet[legs]) + self._kd * (v_rd - v_foot)
+            effort[legs] = np.einsum('lij,li->lj', J_s, force)
+            q_des[legs] = self.kinematics.ik(r_d, legs)[0]
+            # the curve's joint velocity: the Jacobian at the target, not at the measurement
+            qd_des[legs] = _solve_or_zero(self.kinematics.jacobians(q_des)[legs], v_rd)
+            kp[legs] = g.swing_joint_kp
+            kd[legs] = g.swing_joint_kd
+        bad = ~np.isfinite(np.concatenate([effort, q_des, qd_des], axis=1)).all(axis=1)
+        if bad.any():      # replaced by joint damping on that leg, and reported
+            effort[bad], q_des[bad], qd_des[bad], kp[bad] = 0.0, 0.0, 0.0, 0.0
+            q_des[bad] = q.reshape(NUM_LEGS, 3)[bad]
+            kd[bad] = max(g.stance_joint_kd, g.swing_joint_kd)
+        effort = np.clip(effort.reshape(-1), -self.torque_limit_nm, self.torque_limit_nm)
+        return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
+                                      kp.reshape(-1), kd.reshape(-1)), bad)
+
+
+def _solve_or_zero(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """J^-1 v per leg (k, 3, 3) x (k, 3); a singular leg (stretched knee) gets 0."""
+    try:
+        return np.linalg.solve(J, v[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.zeros_like(v)
+        for i in range(J.shape[0]):
+            if abs(np.linalg.det(J[i])) > 1e-9:
+                out[i] = np.linalg.solve(J[i], v[i])
+        return out

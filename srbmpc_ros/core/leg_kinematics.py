@@ -81,6 +81,14 @@ class LegKinematics:
                 raise ConfigError(f'leg {leg}: axis signs must be +-1, got '
                                   f'{geometry.axis_signs.tolist()}')
         self.legs = tuple(legs)
+        # the four legs as arrays, for the vectorized kernels below
+        self._hip = np.array([g.hip_body for g in self.legs])                 # (4, 3)
+        self._abad = np.array([g.abad_offset_m for g in self.legs])           # (4,)
+        self._thigh = np.array([g.thigh_m for g in self.legs])
+        self._shank = np.array([g.shank_m for g in self.legs])
+        self._signs = np.array([g.axis_signs for g in self.legs])             # (4, 3)
+        self._knee_sign = np.array([g.knee_sign for g in self.legs])
+        self._zeros = np.zeros(NUM_LEGS)
 
     @classmethod
     def from_robot(cls, robot: RobotModel) -> 'LegKinematics':
@@ -112,103 +120,109 @@ class LegKinematics:
                 knee_sign=-1.0 if knee_theta < 0.0 else 1.0))
         return cls(tuple(legs))
 
-    # ---- one leg -------------------------------------------------------------------------
-    def _angles(self, leg: int, q_leg: np.ndarray):
-        geometry = self.legs[leg]
-        theta = geometry.axis_signs * np.asarray(q_leg, dtype=float)
-        return geometry, theta
+    # ---- the kernel: all four legs at once ----------------------------------------------
+    def _theta(self, q_rad: np.ndarray) -> np.ndarray:
+        return self._signs * np.asarray(q_rad, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
 
-    def foot_position(self, leg: int, q_leg: np.ndarray) -> np.ndarray:
-        """Foot-sphere centre (3,) in the body frame (m) of leg index `leg` at angles (3,)."""
-        geometry, (t0, t1, t2) = self._angles(leg, q_leg)
-        x = -geometry.thigh_m * np.sin(t1) - geometry.shank_m * np.sin(t1 + t2)
-        z = -geometry.thigh_m * np.cos(t1) - geometry.shank_m * np.cos(t1 + t2)
-        a = geometry.abad_offset_m
-        c0, s0 = np.cos(t0), np.sin(t0)
-        return geometry.hip_body + np.array([x, a * c0 - z * s0, a * s0 + z * c0])
+    def kinematics(self, q_rad: np.ndarray):
+        """(foot centres (4, 3), Jacobians (4, 3, 3)) in the body frame from the (12,)
+        joint vector: one pass over the shared trigonometry (the hot path of the estimator
+        and the leg controller; few, whole-array numpy calls)."""
+        theta = self._theta(q_rad)
+        angles = np.stack([theta[:, 0], theta[:, 1], theta[:, 1] + theta[:, 2]])   # (3, 4)
+        (c0, c1, c12), (s0, s1, s12) = np.cos(angles), np.sin(angles)
+        l1, l2, a = self._thigh, self._shank, self._abad
+        x = -l1 * s1 - l2 * s12                    # in the leg plane (before the ab/ad roll)
+        z = -l1 * c1 - l2 * c12
+        ry, rz = a * c0 - z * s0, a * s0 + z * c0  # hip -> foot, body y and z
+        feet = self._hip + np.stack([x, ry, rz], axis=1)
+        d2 = l2 * s12
+        J = np.stack([self._zeros, z, -l2 * c12,                 # d foot_x / d (t0, t1, t2)
+                      -rz, x * s0, -d2 * s0,                      # d foot_y
+                      ry, -x * c0, d2 * c0], axis=1).reshape(NUM_LEGS, 3, 3)
+        return feet, J * self._signs[:, None, :]
 
-    def jacobian(self, leg: int, q_leg: np.ndarray) -> np.ndarray:
-        """J (3, 3) = d foot_position / d q_leg, body frame, m/rad (URDF joint angles)."""
-        geometry, (t0, t1, t2) = self._angles(leg, q_leg)
-        l1, l2, a = geometry.thigh_m, geometry.shank_m, geometry.abad_offset_m
-        z = -l1 * np.cos(t1) - l2 * np.cos(t1 + t2)
-        c0, s0 = np.cos(t0), np.sin(t0)
-        d_theta0 = np.array([0.0, -a * s0 - z * c0, a * c0 - z * s0])
-        # Pitch and knee move the foot in the leg plane; R_x(theta0) maps it to the body.
-        dx1 = -l1 * np.cos(t1) - l2 * np.cos(t1 + t2)
-        dz1 = l1 * np.sin(t1) + l2 * np.sin(t1 + t2)
-        dx2 = -l2 * np.cos(t1 + t2)
-        dz2 = l2 * np.sin(t1 + t2)
-        d_theta1 = np.array([dx1, -dz1 * s0, dz1 * c0])
-        d_theta2 = np.array([dx2, -dz2 * s0, dz2 * c0])
-        return np.column_stack([d_theta0, d_theta1, d_theta2]) * geometry.axis_signs
-
-    def shank_angular_velocity(self, leg: int, q_leg: np.ndarray,
-                               qd_leg: np.ndarray) -> np.ndarray:
-        """Angular velocity (3,) of the shank (and the foot sphere fixed to it) relative to
-        the body, in the body frame (rad/s): ab/ad about x, then pitch + knee about the
-        ab/ad-rotated y axis."""
-        geometry, (t0, _t1, _t2) = self._angles(leg, q_leg)
-        rates = geometry.axis_signs * np.asarray(qd_leg, dtype=float)
-        return np.array([rates[0], (rates[1] + rates[2]) * np.cos(t0),
-                         (rates[1] + rates[2]) * np.sin(t0)])
-
-    def reachable(self, leg: int, p_foot_body: np.ndarray) -> bool:
-        """Whether the IK can place the foot-sphere centre exactly at p_foot_body."""
-        return self._solve(leg, p_foot_body)[1]
-
-    def inverse(self, leg: int, p_foot_body: np.ndarray) -> np.ndarray:
-        """Joint angles (3,) (URDF convention, rad) placing the foot centre at p_foot_body.
-
-        The branch: foot below the ab/ad axis, knee on the side of the nominal stance. An
-        unreachable target gives the angles of the nearest point of the workspace along the
-        hip-to-foot direction (check with `reachable`). Angles are not clipped to the limits.
-        """
-        return self._solve(leg, p_foot_body)[0]
-
-    def _solve(self, leg: int, p_foot_body: np.ndarray):
-        geometry = self.legs[leg]
-        l1, l2, a = geometry.thigh_m, geometry.shank_m, geometry.abad_offset_m
-        r = np.asarray(p_foot_body, dtype=float) - geometry.hip_body
-        reachable = True
-        plane_sq = r[1] ** 2 + r[2] ** 2 - a ** 2
-        if plane_sq < 0.0:
-            reachable, plane_sq = False, 0.0
-        z = -np.sqrt(plane_sq)
-        t0 = np.arctan2(r[2], r[1]) - np.arctan2(z, a)
-        t0 = (t0 + np.pi) % (2.0 * np.pi) - np.pi
-        x = r[0]
-        cos_knee = (x ** 2 + z ** 2 - l1 ** 2 - l2 ** 2) / (2.0 * l1 * l2)
-        limit = np.cos(_IK_KNEE_MARGIN_RAD)
-        if abs(cos_knee) > limit:
-            reachable = False
-            cos_knee = float(np.clip(cos_knee, -limit, limit))
-        t2 = geometry.knee_sign * np.arccos(cos_knee)
-        k1, k2 = l1 + l2 * np.cos(t2), l2 * np.sin(t2)
-        t1 = np.arctan2(-x, -z) - np.arctan2(k2, k1)
-        theta = np.array([t0, (t1 + np.pi) % (2.0 * np.pi) - np.pi, t2])
-        return geometry.axis_signs * theta, reachable
-
-    # ---- all legs ------------------------------------------------------------------------
     def foot_positions(self, q_rad: np.ndarray) -> np.ndarray:
         """Foot centres (4, 3), body frame (m), from the (12,) joint vector."""
-        q_rad = np.asarray(q_rad, dtype=float)
-        return np.array([self.foot_position(i, q_rad[leg_slice(i)]) for i in range(NUM_LEGS)])
+        return self.kinematics(q_rad)[0]
 
     def jacobians(self, q_rad: np.ndarray) -> np.ndarray:
         """Foot Jacobians (4, 3, 3), body frame, from the (12,) joint vector."""
-        q_rad = np.asarray(q_rad, dtype=float)
-        return np.array([self.jacobian(i, q_rad[leg_slice(i)]) for i in range(NUM_LEGS)])
+        return self.kinematics(q_rad)[1]
 
     def foot_velocities(self, q_rad: np.ndarray, qd_radps: np.ndarray) -> np.ndarray:
         """Foot velocities relative to the body (4, 3), body frame (m/s): J qd per leg."""
         qd = np.asarray(qd_radps, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
         return np.einsum('lij,lj->li', self.jacobians(q_rad), qd)
 
-    def inverse_all(self, feet_body: np.ndarray) -> np.ndarray:
-        """(12,) joint vector placing the four foot centres (4, 3) (body frame)."""
-        feet_body = np.asarray(feet_body, dtype=float).reshape(NUM_LEGS, 3)
-        return np.concatenate([self.inverse(i, feet_body[i]) for i in range(NUM_LEGS)])
+    def shank_angular_velocities(self, q_rad: np.ndarray, qd_radps: np.ndarray) -> np.ndarray:
+        """Angular velocity (4, 3) of each shank (and the foot sphere fixed to it) relative
+        to the body, body frame (rad/s): ab/ad about x, then pitch + knee about the
+        ab/ad-rotated y axis."""
+        t0 = self._theta(q_rad)[:, 0]
+        rates = self._signs * np.asarray(qd_radps, dtype=float).reshape(NUM_LEGS, 3)
+        pitch = rates[:, 1] + rates[:, 2]
+        return np.column_stack([rates[:, 0], pitch * np.cos(t0), pitch * np.sin(t0)])
+
+    def inverse_all(self, feet_body: np.ndarray):
+        """(12,) joint vector placing the four foot centres (4, 3) (body frame). The branch:
+        foot below the ab/ad axis, knee on the side of the nominal stance. An unreachable
+        target gives the angles of the nearest point of the workspace along the
+        hip-to-foot direction (`reachable_all`). Angles are not clipped to the limits."""
+        return self.ik(feet_body)[0].reshape(-1)
+
+    def reachable_all(self, feet_body: np.ndarray) -> np.ndarray:
+        """(4,) bool: whether the IK places each foot centre exactly."""
+        return self.ik(feet_body)[1]
+
+    def ik(self, feet_body: np.ndarray, legs=slice(None)):
+        """(angles (k, 3), reachable (k,)) for the legs `legs` (index array or slice) and
+        their targets feet_body (k, 3)."""
+        r = np.asarray(feet_body, dtype=float).reshape(-1, 3) - self._hip[legs]
+        l1, l2, a = self._thigh[legs], self._shank[legs], self._abad[legs]
+        plane_sq = r[:, 1] ** 2 + r[:, 2] ** 2 - a ** 2
+        reachable = plane_sq >= 0.0
+        z = -np.sqrt(np.maximum(plane_sq, 0.0))
+        t0 = np.arctan2(r[:, 2], r[:, 1]) - np.arctan2(z, a)
+        t0 = (t0 + np.pi) % (2.0 * np.pi) - np.pi
+        x = r[:, 0]
+        cos_knee = (x ** 2 + z ** 2 - l1 ** 2 - l2 ** 2) / (2.0 * l1 * l2)
+        limit = np.cos(_IK_KNEE_MARGIN_RAD)
+        reachable &= np.abs(cos_knee) <= limit
+        t2 = self._knee_sign[legs] * np.arccos(np.clip(cos_knee, -limit, limit))
+        k1, k2 = l1 + l2 * np.cos(t2), l2 * np.sin(t2)
+        t1 = np.arctan2(-x, -z) - np.arctan2(k2, k1)
+        theta = np.column_stack([t0, (t1 + np.pi) % (2.0 * np.pi) - np.pi, t2])
+        return self._signs[legs] * theta, reachable
+
+    # ---- one leg (views of the kernel) ---------------------------------------------------
+    def _one(self, leg: int, q_leg: np.ndarray) -> np.ndarray:
+        q = np.zeros(NUM_JOINTS)
+        q[leg_slice(leg)] = q_leg
+        return q
+
+    def foot_position(self, leg: int, q_leg: np.ndarray) -> np.ndarray:
+        """Foot-sphere centre (3,) in the body frame (m) of leg index `leg` at angles (3,)."""
+        return self.kinematics(self._one(leg, q_leg))[0][leg]
+
+    def jacobian(self, leg: int, q_leg: np.ndarray) -> np.ndarray:
+        """J (3, 3) = d foot_position / d q_leg, body frame, m/rad (URDF joint angles)."""
+        return self.kinematics(self._one(leg, q_leg))[1][leg]
+
+    def shank_angular_velocity(self, leg: int, q_leg: np.ndarray,
+                               qd_leg: np.ndarray) -> np.ndarray:
+        """One leg of shank_angular_velocities (3,)."""
+        return self.shank_angular_velocities(self._one(leg, q_leg),
+                                             self._one(leg, qd_leg))[leg]
+
+    def reachable(self, leg: int, p_foot_body: np.ndarray) -> bool:
+        """Whether the IK can place the foot-sphere centre exactly at p_foot_body."""
+        return bool(self.ik(p_foot_body, [leg])[1][0])
+
+    def inverse(self, leg: int, p_foot_body: np.ndarray) -> np.ndarray:
+        """Joint angles (3,) (URDF convention, rad) placing the foot centre at p_foot_body
+        (see inverse_all)."""
+        return self.ik(p_foot_body, [leg])[0][0]
 
 
 def nominal_joint_angles(robot: RobotModel) -> np.ndarray:

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import ConfigError, MessageError
+from . import so3
 from .leg_kinematics import NUM_JOINTS, LegKinematics
 from .legs import NUM_LEGS
 from .robot import RobotModel
@@ -37,12 +37,6 @@ _P, _V = slice(0, 3), slice(3, 6)
 
 def _foot(i: int) -> slice:
     return slice(6 + 3 * i, 9 + 3 * i)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (np.cross is slow for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _measurement_rows() -> tuple:
@@ -60,6 +54,16 @@ def _measurement_rows() -> tuple:
 
 
 _H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
+_DIAGONAL = np.arange(STATE_DIM)
+_EYE3 = np.eye(3)
+
+
+def _contact_trust(contact) -> np.ndarray:
+    trust = np.clip(np.asarray(contact, dtype=float), 0.0, 1.0)
+    if trust.shape != (NUM_LEGS,) or not np.isfinite(trust).all():
+        raise MessageError(f'state estimator: contact must be finite with shape ({NUM_LEGS},),'
+                           f' got {np.asarray(contact).tolist()}')
+    return trust
 
 
 def stance_trust(stance_phase: float, window: float = 0.2) -> float:
@@ -89,7 +93,8 @@ class ImuReading:
     @property
     def R_world_body(self) -> np.ndarray:
         """The orientation as a rotation matrix (body vectors -> world)."""
-        return Rotation.from_quat(self.quat_xyzw).as_matrix()
+        quat = np.asarray(self.quat_xyzw, dtype=float)
+        return so3.matrix_from_quat(quat / np.linalg.norm(quat))
 
 
 @dataclass(frozen=True)
@@ -175,7 +180,15 @@ class StateEstimator:
         self._x = np.zeros(STATE_DIM)
         self._P = np.eye(STATE_DIM)
         self._rolling_world = np.zeros((NUM_LEGS, 3))
+        self._trust = np.ones(NUM_LEGS)
+        self._last_a = np.zeros(3)
         self._initialised = False
+        s = self.settings
+        self._H = {}                     # stance legs passing the gate -> measurement rows
+        self._position_variances = np.full(3 * NUM_LEGS, s.foot_position_std_m ** 2)
+        self._process_noise = np.concatenate([
+            np.full(3, s.process_position_density ** 2),
+            np.full(3, s.process_accel_density ** 2), np.zeros(3 * NUM_LEGS)])
 
     def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: np.ndarray) -> None:
         s = self.settings
@@ -195,108 +208,149 @@ class StateEstimator:
             np.full(3 * NUM_LEGS, s.initial_position_std_m ** 2 + s.foot_position_std_m ** 2)]))
         self._initialised = True
 
+    @property
+    def t_s(self) -> float:
+        """Time of the last correction (s)."""
+        return self._t_s
+
+    @property
+    def initialised(self) -> bool:
+        return self._initialised
+
     def update(self, t_s: float, imu: ImuReading, joint_q: np.ndarray, joint_qd: np.ndarray,
                contact: np.ndarray) -> StateEstimate:
-        """One predict + correct at t_s (s, not before the previous update).
+        """One predict + correct at t_s (s, not before the previous update), the IMU sample
+        taken at t_s (its acceleration held over the step since the previous update).
 
         joint_q rad, joint_qd rad/s: (12,) in joint order; contact: (4,) stance trust in
         [0, 1] (bools work), LEGS order. Raises MessageError on non-finite or misshaped input
         and on time going backwards.
         """
-        q = np.asarray(joint_q, dtype=float)
-        qd = np.asarray(joint_qd, dtype=float)
-        trust = np.clip(np.asarray(contact, dtype=float), 0.0, 1.0)
+        _, w_body, f_body = self._check_imu(imu)
+        R = imu.R_world_body
+        self.predict(t_s, R @ f_body + self.gravity_world, contact)
+        return self.correct(t_s, R, w_body, joint_q, joint_qd, contact)
+
+    @staticmethod
+    def _check_imu(imu: ImuReading):
         quat = np.asarray(imu.quat_xyzw, dtype=float)
         w_body = np.asarray(imu.w_body_radps, dtype=float)
         f_body = np.asarray(imu.specific_force_body_mps2, dtype=float)
-        for name, value, shape in (('joint_q', q, (NUM_JOINTS,)), ('joint_qd', qd, (NUM_JOINTS,)),
-                                   ('contact', trust, (NUM_LEGS,)), ('imu quaternion', quat, (4,)),
+        for name, value, shape in (('imu quaternion', quat, (4,)),
                                    ('imu angular velocity', w_body, (3,)),
                                    ('imu specific force', f_body, (3,))):
-            if value.shape != shape or not np.all(np.isfinite(value)):
+            if value.shape != shape or not np.isfinite(value).all():
                 raise MessageError(f'state estimator: {name} must be finite with shape {shape},'
                                    f' got {value.tolist()}')
         if not np.linalg.norm(quat) > 0.5:
             raise MessageError(f'state estimator: imu quaternion {quat.tolist()} is not unit')
+        return quat, w_body, f_body
+
+    def predict(self, t_s: float, a_world: np.ndarray, contact=None) -> None:
+        """Propagate the filter to t_s (s) with the world-frame acceleration a_world (m/s^2,
+        gravity included) held since the last predict or correct; contact (4,) trust for the
+        feet's process noise (default: the last correction's). A no-op before the first
+        correction (the filter starts there). Raises MessageError when t_s goes back."""
         dt = float(t_s) - self._t_s
         if dt < 0.0:
             raise MessageError(f'state estimator: time went back from {self._t_s} to {t_s} s')
-        R = Rotation.from_quat(quat).as_matrix()
-        feet_body = self.kinematics.foot_positions(q)
+        trust = self._trust if contact is None else _contact_trust(contact)
+        if self._initialised and dt > 0.0:
+            self._predict(dt, np.asarray(a_world, dtype=float), trust)
+        self._t_s = float(t_s)
+
+    def correct(self, t_s: float, R_world_body: np.ndarray, w_body: np.ndarray,
+                joint_q: np.ndarray, joint_qd: np.ndarray, contact: np.ndarray
+                ) -> StateEstimate:
+        """Leg-kinematics correction at t_s (predict to t_s first): orientation R and body
+        rate w_body (from the IMU at t_s), joints (12,) rad and rad/s, contact trust (4,)."""
+        if float(t_s) != self._t_s:
+            self.predict(t_s, np.zeros(3) if not self._initialised else self._last_a)
+        q = np.asarray(joint_q, dtype=float)
+        qd = np.asarray(joint_qd, dtype=float)
+        trust = _contact_trust(contact)
+        for name, value, shape in (('joint_q', q, (NUM_JOINTS,)), ('joint_qd', qd, (NUM_JOINTS,))):
+            if value.shape != shape or not np.isfinite(value).all():
+                raise MessageError(f'state estimator: {name} must be finite with shape {shape},'
+                                   f' got {value.tolist()}')
+        R = np.asarray(R_world_body, dtype=float)
+        w_body = np.asarray(w_body, dtype=float)
+        feet_body, J = self.kinematics.kinematics(q)
         if not self._initialised:
             self._initialise(R, feet_body, trust)
-        else:
-            self._predict(dt, R @ f_body + self.gravity_world, trust)
-        self._correct(R, w_body, feet_body, self._feet_velocity_body(q, qd, w_body, R), trust)
-        self._t_s = float(t_s)
+        self._trust = trust
+        relative_velocity = np.einsum('lij,lj->li', J, qd.reshape(NUM_LEGS, 3))
+        self._correct(R, w_body, feet_body, self._feet_velocity_body(q, qd, w_body, R,
+                                                                     relative_velocity), trust)
         std = np.sqrt(np.diag(self._P))
         return StateEstimate(
             t_s=self._t_s, p_world=self._x[_P].copy(), v_world=self._x[_V].copy(),
-            R_world_body=R, quat_xyzw=quat / np.linalg.norm(quat), w_body=w_body.copy(),
+            R_world_body=R, quat_xyzw=so3.quat_from_matrix(R), w_body=w_body.copy(),
             feet_world=self._x[6:].reshape(NUM_LEGS, 3).copy(), position_std_m=std[_P],
             velocity_std_mps=std[_V])
 
-    def _feet_velocity_body(self, q, qd, w_body, R) -> np.ndarray:
+    def _feet_velocity_body(self, q, qd, w_body, R, relative) -> np.ndarray:
         """(4, 3) velocity of each foot-sphere centre relative to the body (body frame)
         minus the velocity it has when rolling without slip on the ground (so a rolling
         stance foot measures v like a fixed one): J qd - R^T (w_shank x r n_world)."""
-        relative = self.kinematics.foot_velocities(q, qd)
-        lever_body = R.T @ np.array([0.0, 0.0, self.foot_radius_m])
-        for i in range(NUM_LEGS):
-            w_shank = w_body + self.kinematics.shank_angular_velocity(
-                i, q[3 * i:3 * i + 3], qd[3 * i:3 * i + 3])
-            rolling_body = _cross(w_shank, lever_body)
-            relative[i] -= rolling_body
-            self._rolling_world[i] = R @ rolling_body
-        return relative
+        lever_body = R[2] * self.foot_radius_m          # R^T (0, 0, r)
+        w_shank = w_body + self.kinematics.shank_angular_velocities(q, qd)
+        rolling_body = w_shank @ so3.hat(lever_body)    # rows: w_shank_i x lever
+        self._rolling_world = rolling_body @ R.T
+        return relative - rolling_body
 
     def _predict(self, dt: float, a_world: np.ndarray, trust: np.ndarray) -> None:
         s = self.settings
-        A = np.eye(STATE_DIM)
-        A[_P, _V] = dt * np.eye(3)
-        self._x = A @ self._x
-        self._x[_P] += 0.5 * dt ** 2 * a_world
-        self._x[_V] += dt * a_world
-        # A stance foot's sphere centre rolls with the shank (last update's rate).
-        self._x[6:] += dt * (trust[:, None] * self._rolling_world).reshape(-1)
-        foot_var = (trust * s.process_foot_stance_density ** 2
-                    + (1.0 - trust) * s.process_foot_swing_density ** 2) * dt
-        Q = np.diag(np.concatenate([np.full(3, s.process_position_density ** 2 * dt),
-                                    np.full(3, s.process_accel_density ** 2 * dt),
-                                    np.repeat(foot_var, 3)]))
-        self._P = A @ self._P @ A.T + Q
+        self._last_a = a_world
+        x, P = self._x, self._P
+        x[_P] += dt * x[_V] + 0.5 * dt ** 2 * a_world
+        x[_V] += dt * a_world
+        # A stance foot's sphere centre rolls with the shank (last correction's rate).
+        x[6:] += dt * (trust[:, None] * self._rolling_world).reshape(-1)
+        # P <- A P A^T with A = I + dt E (E maps v into p): two block updates
+        P[_P, :] += dt * P[_V, :]
+        P[:, _P] += dt * P[:, _V]
+        noise = self._process_noise
+        noise[6:] = np.repeat(trust * s.process_foot_stance_density ** 2
+                              + (1.0 - trust) * s.process_foot_swing_density ** 2, 3)
+        P[_DIAGONAL, _DIAGONAL] += dt * noise
 
     def _correct(self, R, w_body, feet_body, feet_velocity_body, trust) -> None:
         s = self.settings
-        velocities = [-R @ (_cross(w_body, feet_body[i]) + feet_velocity_body[i])
-                      for i in range(NUM_LEGS)]
+        # v = -R (w x r_i + J_i qd_i) per leg (rows)
+        velocities = -(feet_body @ so3.hat(w_body).T + feet_velocity_body) @ R.T
         legs = self._stance_legs_passing_the_gate(velocities, trust)
-        blocks = [_H_RELATIVE] + [_H_VELOCITY] * len(legs) + [_H_HEIGHT[legs]]
-        H = np.vstack(blocks)
-        values = np.concatenate([(feet_body @ R.T).reshape(-1), *[velocities[i] for i in legs],
+        key = tuple(legs.tolist())
+        H = self._H.get(key)
+        if H is None:
+            H = self._H[key] = np.vstack([_H_RELATIVE] + [_H_VELOCITY] * len(legs)
+                                         + [_H_HEIGHT[legs]])
+        values = np.concatenate([(feet_body @ R.T).reshape(-1), velocities[legs].reshape(-1),
                                  np.full(len(legs), s.ground_height_m + self.foot_radius_m)])
-        variances = np.concatenate([
-            np.full(3 * NUM_LEGS, s.foot_position_std_m ** 2),
-            *[np.full(3, s.foot_velocity_std_mps ** 2 / trust[i]) for i in legs],
-            s.foot_height_std_m ** 2 / trust[legs]])
+        variances = np.concatenate([self._position_variances,
+                                    np.repeat(s.foot_velocity_std_mps ** 2 / trust[legs], 3),
+                                    s.foot_height_std_m ** 2 / trust[legs]])
         innovation = values - H @ self._x
         PHt = self._P @ H.T
-        S = H @ PHt + np.diag(variances)
+        S = H @ PHt
+        S.flat[::S.shape[0] + 1] += variances
         K = np.linalg.solve(S, PHt.T).T
-        self._x = self._x + K @ innovation
-        self._P = self._P - K @ PHt.T
-        self._P = 0.5 * (self._P + self._P.T)
+        self._x += K @ innovation
+        P = self._P - K @ PHt.T
+        self._P = 0.5 * (P + P.T)
 
-    def _stance_legs_passing_the_gate(self, velocities, trust) -> list:
+    def _stance_legs_passing_the_gate(self, velocities, trust) -> np.ndarray:
         """Stance legs (trust > 0) whose no-slip velocity measurement is consistent with the
         prediction (squared Mahalanobis distance below velocity_gate_chi2): a foot that the
         plan says is down but that still moves (late touch-down, early lift-off, slip) is
         left out. The gate cannot lock the filter out: while no leg passes, the velocity
         covariance grows with the process noise and widens it."""
         s = self.settings
-        candidates = []
-        for i in np.flatnonzero(trust > 0.0):
-            d = velocities[i] - self._x[_V]
-            S = self._P[_V, _V] + np.eye(3) * s.foot_velocity_std_mps ** 2 / trust[i]
-            candidates.append((float(d @ np.linalg.solve(S, d)), int(i)))
-        return [i for distance, i in candidates if distance <= s.velocity_gate_chi2]
+        candidates = np.flatnonzero(trust > 0.0)
+        if candidates.size == 0:
+            return candidates
+        d = velocities[candidates] - self._x[_V]                              # (k, 3)
+        S = self._P[_V, _V] + _EYE3[None] * \
+            (s.foot_velocity_std_mps ** 2 / trust[candidates])[:, None, None]
+        distance = np.einsum('ki,ki->k', d, np.linalg.solve(S, d[..., None])[..., 0])
+        return candidates[distance <= s.velocity_gate_chi2]

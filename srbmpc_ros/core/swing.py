@@ -16,12 +16,40 @@ import numpy as np
 from ..errors import ConfigError
 
 
-def _quintic(u: float):
-    """s(u), ds/du, d2s/du2 of the quintic blend, u clamped to [0, 1]."""
-    u = min(max(u, 0.0), 1.0)
+def _quintic(u):
+    """s(u), ds/du, d2s/du2 of the quintic blend, u clamped to [0, 1] (arrays work)."""
+    u = np.clip(u, 0.0, 1.0)
     return (u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2),
             30.0 * u ** 2 * (1.0 - u) ** 2,
             60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+
+
+def swing_samples(lift_off: np.ndarray, foothold: np.ndarray, apex_height_m,
+                  duration_s: np.ndarray, phase: np.ndarray):
+    """The curve of the module docstring for k swings at once: lift_off, foothold (k, 3) m,
+    apex_height_m scalar or (k,), duration_s (k,) > 0, phase (k,). Returns positions,
+    velocities and accelerations, (k, 3) each; outside [0, 1] the foot rests at the end."""
+    lift_off = np.asarray(lift_off, dtype=float)
+    foothold = np.asarray(foothold, dtype=float)
+    phase = np.asarray(phase, dtype=float)
+    T = np.asarray(duration_s, dtype=float)
+    s, ds, dds = _quintic(phase)
+    delta = foothold - lift_off
+    p = lift_off + delta * s[:, None]
+    v = delta * (ds / T)[:, None]
+    a = delta * (dds / T ** 2)[:, None]
+    apex = np.maximum(lift_off[:, 2], foothold[:, 2]) + apex_height_m
+    rising = phase < 0.5
+    z_from = np.where(rising, lift_off[:, 2], apex)
+    z_to = np.where(rising, apex, foothold[:, 2])
+    s_z, ds_z, dds_z = _quintic(np.where(rising, 2.0 * phase, 2.0 * phase - 1.0))
+    p[:, 2] = z_from + (z_to - z_from) * s_z
+    v[:, 2] = (z_to - z_from) * ds_z * 2.0 / T
+    a[:, 2] = (z_to - z_from) * dds_z * 4.0 / T ** 2
+    resting = (phase < 0.0) | (phase > 1.0)
+    v[resting] = 0.0
+    a[resting] = 0.0
+    return p, v, a
 
 
 @dataclass(frozen=True)
@@ -68,21 +96,7 @@ class SwingTrajectory:
         phase = float(phase)
         if not np.isfinite(phase):
             raise ConfigError(f'swing phase must be finite, got {phase!r}')
-        T = self.duration_s
-        inside = 0.0 <= phase <= 1.0
-        s, ds, dds = _quintic(phase)
-        delta = self.foothold_world - self.lift_off_world
-        p = self.lift_off_world + delta * s
-        v = delta * ds / T
-        a = delta * dds / T ** 2
-        if phase < 0.5:
-            z_from, z_to, u = self.lift_off_world[2], self.apex_z, 2.0 * phase
-        else:
-            z_from, z_to, u = self.apex_z, self.foothold_world[2], 2.0 * phase - 1.0
-        s_z, ds_z, dds_z = _quintic(u)
-        p[2] = z_from + (z_to - z_from) * s_z
-        v[2] = (z_to - z_from) * ds_z * 2.0 / T
-        a[2] = (z_to - z_from) * dds_z * 4.0 / T ** 2
-        if not inside:  # clamped: the foot rests at the end point
-            v, a = np.zeros(3), np.zeros(3)
-        return SwingSample(p, v, a)
+        p, v, a = swing_samples(self.lift_off_world[None], self.foothold_world[None],
+                                self.apex_height_m, np.array([self.duration_s]),
+                                np.array([phase]))
+        return SwingSample(p[0], v[0], a[0])

@@ -4,6 +4,7 @@ import numpy as np
 from srbmpc_ros.core.foothold_plan import plan_footholds
 from srbmpc_ros.core.footholds import Ground
 from srbmpc_ros.core.gait import load_gait
+from srbmpc_ros.core.joint_command import command_torque
 from srbmpc_ros.core.leg_controller import LegController, LegControllerGains, LegInputs
 from srbmpc_ros.core.leg_kinematics import (LegKinematics, joint_table, nominal_joint_angles,
                                             stance_torques)
@@ -26,24 +27,71 @@ def _inputs(contact, forces, qd=np.zeros(12), progress=np.zeros(4), footholds=No
                      progress, np.full(4, 0.2), footholds, forces)
 
 
-def test_stance_is_minus_jacobian_transpose_force_minus_damping():
+def _applied(command, q=Q0, qd=np.zeros(12)):
+    """The torques the backend applies with this command (the joint command law)."""
+    return command_torque(command, q, qd, np.zeros(12), np.zeros(12), LIMITS)
+
+
+def test_stance_is_minus_jacobian_transpose_force_with_damping_on_the_backend():
     controller = LegController(KIN, GAINS, 0.015, LIMITS)
     forces = np.tile([1.0, -0.5, 13.0], (4, 1))
     qd = np.linspace(-1, 1, 12)
-    tau = controller.update(0.0, _inputs(np.ones(4, bool), forces, qd))
-    expected = stance_torques(KIN.jacobians(Q0), np.eye(3), forces).reshape(-1) \
-        - GAINS.stance_joint_kd * qd
-    np.testing.assert_allclose(tau, expected, atol=1e-12)
+    out = controller.update(0.0, _inputs(np.ones(4, bool), forces, qd))
+    command = out.command
+    expected = stance_torques(KIN.jacobians(Q0), np.eye(3), forces).reshape(-1)
+    np.testing.assert_allclose(command.effort_nm, expected, atol=1e-12)
+    np.testing.assert_array_equal(command.kp, 0.0)      # stance legs need no joint PD
+    np.testing.assert_allclose(_applied(command, qd=qd), expected - GAINS.stance_joint_kd * qd,
+                               atol=1e-12)
+    assert not out.nonfinite.any()
 
 
 def test_swing_at_lift_off_holds_the_foot_and_limits_hold():
     controller = LegController(KIN, GAINS, 0.015, LIMITS)
-    tau = controller.update(0.0, _inputs(np.zeros(4, bool), np.zeros((4, 3))))
-    np.testing.assert_allclose(tau, 0.0, atol=1e-6)    # at the lift-off point, at rest
+    out = controller.update(0.0, _inputs(np.zeros(4, bool), np.zeros((4, 3))))
+    np.testing.assert_allclose(_applied(out.command), 0.0, atol=1e-6)  # at lift-off, at rest
+    np.testing.assert_allclose(out.command.q_des_rad, Q0, atol=1e-9)   # IK of the foot
+    np.testing.assert_array_equal(out.command.kp, GAINS.swing_joint_kp)
     far = _inputs(np.zeros(4, bool), np.zeros((4, 3)), progress=np.full(4, 0.5),
                   footholds=np.full((4, 3), 5.0))
-    tau = controller.update(0.01, far)
+    out = controller.update(0.01, far)
+    tau = _applied(out.command)
+    assert np.all(np.abs(out.command.effort_nm) <= LIMITS + 1e-12)
     assert np.all(np.abs(tau) <= LIMITS + 1e-12) and np.all(np.isfinite(tau))
+
+
+def test_swing_targets_follow_the_swing_curve():
+    """Mid-swing the joint targets put the foot on the curve and move it with the curve's
+    velocity: FK(q_des) = r_d and J(q_des) qd_des = v_rd (the backend's PD tracks them)."""
+    from srbmpc_ros.core.swing import SwingTrajectory
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    lift = _inputs(np.zeros(4, bool), np.zeros((4, 3)))
+    controller.update(0.0, lift)
+    footholds = lift.footholds_world + [0.06, 0.0, 0.0]
+    x = _inputs(np.zeros(4, bool), np.zeros((4, 3)), progress=np.full(4, 0.3),
+                footholds=footholds)
+    command = controller.update(0.06, x).command
+    feet0 = P0 + KIN.foot_positions(Q0)
+    for leg in range(4):
+        curve = SwingTrajectory(feet0[leg], footholds[leg] + [0, 0, 0.015],
+                                GAINS.swing_apex_height_m, 0.2).sample(0.3)
+        q_leg = command.q_des_rad[3 * leg:3 * leg + 3]
+        np.testing.assert_allclose(KIN.foot_position(leg, q_leg), curve.p_world - P0,
+                                   atol=1e-9)
+        np.testing.assert_allclose(KIN.jacobian(leg, q_leg) @
+                                   command.qd_des_radps[3 * leg:3 * leg + 3],
+                                   curve.v_world_mps, atol=1e-9)
+
+
+def test_a_non_finite_leg_is_damped_and_reported():
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    forces = np.tile([0.0, 0.0, 13.0], (4, 1))
+    forces[2] = np.nan
+    out = controller.update(0.0, _inputs(np.ones(4, bool), forces))
+    np.testing.assert_array_equal(out.nonfinite, [False, False, True, False])
+    assert np.all(np.isfinite(out.command.effort_nm))
+    np.testing.assert_array_equal(out.command.effort_nm[6:9], 0.0)
+    assert np.all(out.command.kd[6:9] > 0.0)
 
 
 def test_footholds_lead_the_hips_along_the_command():

@@ -70,22 +70,19 @@ class SyntheticTrot:
         return self.foothold(leg, start + 3 * self.period / 4)
 
 
-def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None, late_touch_down=0.0):
-    """Feed the estimator noisy sensor data of `trot` at 1 kHz; returns the velocity errors
-    (n, 3) and the estimates. Stance feet roll without slip on their spheres (as in the
-    sim); late_touch_down: fraction of a swing at its end the contact input already claims
-    stance for (a planned stance foot that still moves)."""
+def sensor_stream(robot, trot, seconds, rng, late_touch_down=0.0):
+    """Noisy encoder samples of `trot` every DT_S: yields (t, q, qd, contact, v_true). Stance
+    feet roll without slip on their spheres (as in the sim); late_touch_down: fraction of a
+    swing at its end the contact input already claims stance for (a planned stance foot
+    that still moves). The IMU is analytic: imu_sample(trot, t, rng)."""
     kinematics = LegKinematics.from_robot(robot)
     radius = robot.description['foot_radius_m']
-    offset = np.zeros(3) if p0_offset is None else p0_offset
-    estimator.reset(0.0, p_world=trot.p(0.0) + offset, v_world=v0)
     half = trot.period / 2
     feet = np.zeros((4, 3))
     lift_off = np.zeros((4, 3))
     rolling = np.zeros((4, 3))
     was_stance = [None] * 4
     q_previous = None
-    errors_v, estimates = [], []
     for k in range(int(round(seconds / DT_S)) + 1):
         t = k * DT_S
         R, p = trot.R(t), trot.p(t)
@@ -114,14 +111,28 @@ def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None, late_touc
             w_shank = R @ (w_body + kinematics.shank_angular_velocity(i, q[3 * i:3 * i + 3],
                                                                       qd[3 * i:3 * i + 3]))
             rolling[i] = np.cross(w_shank, [0.0, 0.0, radius])
-        R_measured = R @ exp(rng.normal(0.0, ORIENTATION_NOISE_RAD, 3))
-        imu = ImuReading(t, Rotation.from_matrix(R_measured).as_quat(),
-                         w_body + rng.normal(0.0, GYRO_NOISE_RADPS, 3),
-                         R.T @ (trot.a(t) - GRAVITY) + rng.normal(0.0, ACCEL_NOISE_MPS2, 3))
-        estimate = estimator.update(t, imu, q + rng.normal(0.0, ENCODER_NOISE_RAD, 12),
-                                    qd + rng.normal(0.0, ENCODER_VELOCITY_NOISE_RADPS, 12),
-                                    contact)
         v_true = (trot.p(t + 1e-6) - trot.p(t - 1e-6)) / 2e-6
+        yield (t, q + rng.normal(0.0, ENCODER_NOISE_RAD, 12),
+               qd + rng.normal(0.0, ENCODER_VELOCITY_NOISE_RADPS, 12), contact, v_true)
+
+
+def imu_sample(trot, t, rng):
+    """The AHRS-type IMU at time t (any t: the motion is analytic), with noise."""
+    R = trot.R(t)
+    R_measured = R @ exp(rng.normal(0.0, ORIENTATION_NOISE_RAD, 3))
+    return ImuReading(t, Rotation.from_matrix(R_measured).as_quat(),
+                      trot.w_body(t) + rng.normal(0.0, GYRO_NOISE_RADPS, 3),
+                      R.T @ (trot.a(t) - GRAVITY) + rng.normal(0.0, ACCEL_NOISE_MPS2, 3))
+
+
+def run(robot, trot, seconds, estimator, rng, p0_offset=None, v0=None, late_touch_down=0.0):
+    """Feed the estimator noisy sensor data of `trot` at 1 kHz; returns the velocity errors
+    (n, 3) and the estimates."""
+    offset = np.zeros(3) if p0_offset is None else p0_offset
+    estimator.reset(0.0, p_world=trot.p(0.0) + offset, v_world=v0)
+    errors_v, estimates = [], []
+    for t, q, qd, contact, v_true in sensor_stream(robot, trot, seconds, rng, late_touch_down):
+        estimate = estimator.update(t, imu_sample(trot, t, rng), q, qd, contact)
         errors_v.append(estimate.v_world - v_true)
         estimates.append(estimate)
     return np.array(errors_v), estimates
