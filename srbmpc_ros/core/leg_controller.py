@@ -17,8 +17,6 @@ joints, r = FK(q) and J = dFK/dq (body frame):
 The backend computes tau = clamp(effort + kp (q_des - q) + kd (qd_des - qd)).
 """
 from dataclasses import dataclass, field, replace
-from typing import Optional
-
 import numpy as np
 
 from ..errors import ConfigError
@@ -35,7 +33,6 @@ class LegControllerGains:
     N/m and N s/m in the body frame; joint gains N m/rad and N m s/rad (sent with the
     command, applied by the backend)."""
 
-    swing_apex_height_m: float = 0.05
     swing_kp_cartesian_npm: tuple = (300.0, 300.0, 300.0)
     swing_kd_cartesian_nspm: tuple = (6.0, 6.0, 6.0)
     swing_joint_kp: float = 5.0
@@ -49,8 +46,7 @@ class LegControllerGains:
                 raise ConfigError(f'leg controller {name} must be 3 finite values >= 0, '
                                   f'got {getattr(self, name)!r}')
             object.__setattr__(self, name, value)
-        for name in ('swing_apex_height_m', 'swing_joint_kp', 'swing_joint_kd',
-                     'stance_joint_kd'):
+        for name in ('swing_joint_kp', 'swing_joint_kd', 'stance_joint_kd'):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ConfigError(f'leg controller {name} must be finite and >= 0, got '
@@ -76,7 +72,7 @@ class LegInputs:
     """One tick's inputs. q, qd (12,) joint order; p_world, v_world, w_body (3,) and
     R_world_body (3, 3) from the estimate; contact (4,) bool; swing_progress (4,) in [0, 1];
     swing_duration_s (4,); footholds_world (4, 3) ground points; forces_world (4, 3) GRFs;
-    swing_height_m: apex above the higher end point (None: the gains' value)."""
+    swing_height_m: apex above the higher end point (m; the gait preset's)."""
 
     q_rad: np.ndarray
     qd_radps: np.ndarray
@@ -89,7 +85,7 @@ class LegInputs:
     swing_duration_s: np.ndarray
     footholds_world: np.ndarray
     forces_world: np.ndarray
-    swing_height_m: Optional[float] = None
+    swing_height_m: float = 0.06
 
 
 @dataclass(frozen=True)
@@ -155,8 +151,7 @@ class LegController:
             legs = np.flatnonzero(swing)
             target = np.asarray(x.footholds_world, dtype=float)[legs] + \
                 [0.0, 0.0, self.foot_radius_m]
-            height = g.swing_apex_height_m if x.swing_height_m is None else x.swing_height_m
-            p_d, v_d, _ = swing_samples(self._lift_off[legs], target, height,
+            p_d, v_d, _ = swing_samples(self._lift_off[legs], target, x.swing_height_m,
                                         np.maximum(np.asarray(x.swing_duration_s)[legs], 1e-3),
                                         np.clip(np.asarray(x.swing_progress)[legs], 0.0, 1.0))
             r_d = (p_d - p) @ R

@@ -1,13 +1,17 @@
-"""bringup: every node of the stack in one process.
+"""bringup: every node of the stack in one process, wired by nodes/wiring.py.
 
-`ros2 run srbmpc_ros bringup --ros-args -p backend:=sim -p robot:=panther`. backend sim:
-sim_node (PyBullet); hardware: hardware_interface_node (CAN; imported only then). The other
-nodes are the same either way. Global `-p name:=value` arguments reach every node.
-Hardware-in-the-loop rehearsal: `-p backend:=hardware -p hil:=true [-p hil_rate_hz:=500]
-[-p protocol:=mit]`: the hardware node on emulated drives over the in-process virtual CAN bus,
-whose motors are the joints of the PyBullet robot of nodes/hil_plant.py (lock-step on sim time).
+`ros2 run srbmpc_ros bringup --ros-args -p backend:=sim -p robot:=panther [-p mode:=realtime]`.
+backend sim: sim_node (PyBullet), lock-step by default; hardware: hardware_interface_node
+(CAN; imported only then), realtime on the wall clock. The wiring sets use_sim_time, mode
+and robot for every node; other global `-p name:=value` arguments reach every node that
+declares them. In realtime the MPC node spins in its own thread (its own executor), so an
+MPC tick never delays the leg loop. Hardware-in-the-loop rehearsal: `-p backend:=hardware
+-p hil:=true [-p hil_rate_hz:=500] [-p protocol:=mit]`: the hardware node on emulated drives
+over the in-process virtual CAN bus, whose motors are the joints of the PyBullet robot of
+nodes/hil_plant.py.
 """
 import sys
+import threading
 from typing import List, Optional
 
 import rclpy
@@ -17,6 +21,11 @@ from rclpy.parameter import Parameter
 from ..errors import ConfigError, SrbMpcError
 from . import parameters
 from .node_base import make_executor, spin_until_shutdown
+from .wiring import Wiring, wiring
+
+
+def _as_parameters(values: dict) -> List[Parameter]:
+    return [Parameter(name, value=value) for name, value in values.items()]
 
 
 class Stack:
@@ -24,41 +33,46 @@ class Stack:
 
     def __init__(self, backend: str = 'sim', robot: str = 'panther', context=None,
                  overrides: Optional[dict] = None, common: Optional[List[Parameter]] = None,
-                 hil: bool = False, hil_rate_hz: float = 1000.0):
+                 hil: bool = False, hil_rate_hz: float = 1000.0, mode: str = ''):
         from .gait_scheduler_node import GaitSchedulerNode
         from .leg_controller_node import LegControllerNode
         from .mpc_node import MpcNode
         from .state_estimator_node import StateEstimatorNode
+        self.wiring: Wiring = wiring(backend, mode, robot, hil)
         overrides = overrides or {}
-        common = [Parameter('robot', Parameter.Type.STRING, robot), *(common or [])]
+        common = list(common or [])
 
-        def make(cls, name):
-            return cls(context=context, parameter_overrides=[*common, *overrides.get(name, [])])
+        def make(cls, name, **extra):
+            wired = _as_parameters(self.wiring.parameters[name])
+            return cls(context=context, parameter_overrides=[
+                *wired, *common, *overrides.get(name, [])], **extra)
 
         self.nodes = []
         self.plant = None             # hil: the PyBullet plant driving the CAN cycle
         try:
-            if hil and backend != 'hardware':
-                raise ConfigError("hil needs backend 'hardware'")
             if backend == 'sim':
                 from .sim_node import SimNode
                 self.backend = make(SimNode, 'sim_node')
-            elif backend == 'hardware':
+            else:
                 from .hardware_interface_node import HardwareInterfaceNode
-                hardware, wiring = overrides.get('hardware', []), {}
+                hardware, wiring_kwargs = overrides.get('hardware', []), {}
                 if hil:
                     from .hil_plant import HilPlantNode, hil_hardware_parameters
-                    self.plant = make(HilPlantNode, 'hil_plant')
+                    self.plant = HilPlantNode(context=context, parameter_overrides=[
+                        Parameter('robot', value=robot), *common,
+                        *overrides.get('hil_plant', [])])
                     self.nodes.append(self.plant)
                     hardware = [*hil_hardware_parameters(hil_rate_hz), *hardware]
-                    wiring = dict(motor_factory=self.plant.motor_for_joint,
-                                  clock=self.plant.hw_time_s)
+                    wiring_kwargs = dict(motor_factory=self.plant.motor_for_joint,
+                                         clock=self.plant.hw_time_s)
+                wired = [p for p in _as_parameters(
+                    self.wiring.parameters['hardware_interface_node'])
+                    if p.name in ('robot', 'use_sim_time')]
                 self.backend = HardwareInterfaceNode(
-                    context=context, parameter_overrides=[*common, *hardware], **wiring)
+                    context=context, parameter_overrides=[*wired, *common, *hardware],
+                    **wiring_kwargs)
                 if hil:
                     self.plant.attach(self.backend)
-            else:
-                raise ConfigError(f"backend must be 'sim' or 'hardware', got {backend!r}")
             self.nodes.append(self.backend)
             self.estimator = make(StateEstimatorNode, 'state_estimator_node')
             self.scheduler = make(GaitSchedulerNode, 'gait_scheduler_node')
@@ -69,6 +83,17 @@ class Stack:
             self.destroy()
             raise
 
+    @property
+    def realtime(self) -> bool:
+        return self.wiring.mode == 'realtime'
+
+    def executor_groups(self):
+        """[(nodes of the main executor), (nodes of the MPC thread)]: in realtime the MPC
+        spins apart from the leg loop; in lock-step everything is one deterministic thread."""
+        if self.realtime:
+            return [[n for n in self.nodes if n is not self.mpc], [self.mpc]]
+        return [self.nodes]
+
     def destroy(self) -> None:
         for node in self.nodes:
             close = getattr(node, 'close', None)
@@ -78,26 +103,67 @@ class Stack:
         self.nodes = []
 
 
+class MpcThread:
+    """Spins some nodes in their own executor and thread until stopped."""
+
+    def __init__(self, nodes, executor_kind: str, context=None) -> None:
+        self.executor = make_executor(executor_kind, context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self._context = context
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, name='mpc_executor', daemon=True)
+        self.error: Optional[BaseException] = None
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set() and rclpy.ok(context=self._context):
+                try:
+                    self.executor.spin_once(timeout_sec=0.05)
+                except RuntimeError:
+                    if rclpy.ok(context=self._context) and not self._stop.is_set():
+                        raise
+        except BaseException as err:  # noqa: BLE001  (reported by stop())
+            self.error = err
+
+    def start(self) -> 'MpcThread':
+        self.thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=5.0)
+        self.executor.shutdown(timeout_sec=1.0)
+        if self.error is not None:
+            raise self.error
+
+
 def main(args=None) -> int:
     rclpy.init(args=args)
     stack = None
+    mpc_thread = None
     try:
         settings = Node('bringup')
         values = parameters.declare(settings, parameters.BRINGUP)
         settings.destroy_node()
         try:
             stack = Stack(values['backend'], values['robot'], hil=values['hil'],
-                          hil_rate_hz=float(values['hil_rate_hz']))
+                          hil_rate_hz=float(values['hil_rate_hz']), mode=values['mode'])
         except SrbMpcError as err:   # a bad parameter, or no CAN bus for backend:=hardware
             print(f'bringup: cannot start: {err}', file=sys.stderr)
             return 2
-        spin_until_shutdown(make_executor(values['executor']), stack.nodes)
+        groups = stack.executor_groups()
+        if len(groups) > 1:
+            mpc_thread = MpcThread(groups[1], values['executor']).start()
+        spin_until_shutdown(make_executor(values['executor']), groups[0])
     except ConfigError as err:
         print(f'bringup: cannot start: {err}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:       # Ctrl-C while the stack was still being built
         return 0
     finally:
+        if mpc_thread is not None:
+            mpc_thread.stop()
         if stack is not None:
             stack.destroy()
         if rclpy.ok():

@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
 from .contact_plan import sample_gait
-from .node_base import RELIABLE, StackNode, run
+from .node_base import StackNode, run
 
 
 class GaitSchedulerNode(StackNode):
@@ -41,12 +41,10 @@ class GaitSchedulerNode(StackNode):
         self._due = None
         self._last = None             # (stamp, plan msg, footholds msg)
         self.counters.update(plans=0, gait_switches=0)
-        self.pub_plan = self.create_publisher(JointTrajectory, 'contact_plan', RELIABLE)
-        self.pub_footholds = self.create_publisher(PoseArray, 'footholds', RELIABLE)
-        self.create_subscription(Odometry, 'state_estimate',
-                                 self.guarded('state_estimate', self.on_estimate), RELIABLE)
-        self.create_subscription(Twist, 'cmd_vel', self.guarded('cmd_vel', self.on_cmd_vel),
-                                 RELIABLE)
+        self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
+        self.pub_footholds = self.advertise(PoseArray, 'footholds')
+        self.subscribe(Odometry, 'state_estimate', self.on_estimate)
+        self.subscribe(Twist, 'cmd_vel', self.on_cmd_vel, raw=False)
         self.add_on_set_parameters_callback(self.on_parameters)
 
     def on_parameters(self, changes) -> SetParametersResult:
@@ -76,21 +74,21 @@ class GaitSchedulerNode(StackNode):
             return Command(height_m=self.robot.nominal_height_m)
         return self.command
 
-    def on_estimate(self, msg: Odometry) -> None:
-        state = cv.odometry_from_msg(msg)
-        t = state.t_ns
+    def on_estimate(self, data: bytes) -> None:
+        t = cv.stamp_of(data)
         if self._last is not None and t <= self._last[0]:
-            if t == self._last[0]:      # a resend of this step: answer again
+            if self.lockstep and t == self._last[0]:      # a resend of this step: answer again
                 self.pub_plan.publish(self._last[1])
                 self.pub_footholds.publish(self._last[2])
             return
         if self._due is not None and t < self._due:
-            return
+            return                                        # between plans: not decoded
+        state = cv.odometry_from_bytes(data)
         plan = sample_gait(self.gait, t, self.step_ns, self.points)
         points = plan_footholds(self.robot, self.gait, self.ground, t / cv.NS_PER_S,
                                 state.p_world, state.v_world, state.R_world_body,
                                 self._current_command())
-        plan_msg, footholds_msg = cv.contact_plan_msg(plan), cv.footholds_msg(t, points)
+        plan_msg, footholds_msg = cv.contact_plan_bytes(plan), cv.footholds_bytes(t, points)
         self._last = (t, plan_msg, footholds_msg)
         self._due = t + self.step_ns
         self.count('plans')

@@ -1,26 +1,38 @@
 """leg_controller_node: GRFs + contact plan + footholds -> joint commands (core.leg_controller).
 
-Answers every joint_states message with a joint_commands message of the same stamp: stance
-legs -J^T R^T f, swing legs the swing curve to the foothold (effort only; no position or
-velocity targets). Lock-step: the command for step t uses the joint states and estimate
-stamped t, the plan (and its footholds) and the GRFs due by t. Silent or stale upstream
-(GRFs, estimate or plan older than their timeouts) -> joint damping.
+Answers every joint_states sample with a joint_commands message of the same stamp: stance
+legs -J^T R^T f with joint damping, swing legs the swing curve to the foothold as a
+Cartesian PD plus joint position/velocity targets and per-leg gains that the executing node
+applies at its own rate (core/joint_command.py). Lock-step: the command for step t uses the
+joint states and estimate stamped t, the plan (and its footholds) and the GRFs due by t.
+Realtime: the newest inputs, judged on their stamps against the joint state's. Missing or
+stale upstream (GRFs, estimate or plan older than their timeouts) -> joint damping.
 """
-import time
-
 import numpy as np
 from geometry_msgs.msg import PoseArray
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.gait import load_gait
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
 from ..core.leg_kinematics import LegKinematics, joint_names, joint_table
 from ..core.robot import load_robot
+from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
-from .node_base import RELIABLE, StackNode, run
+from .node_base import StackNode, run
+
+#: live-tunable gains: parameter name -> LegControllerGains field
+GAIN_PARAMETERS = ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm', 'swing_joint_kp',
+                   'swing_joint_kd', 'stance_joint_kd')
+
+
+def _parameter_value(value):
+    return [float(v) for v in value] if isinstance(value, (tuple, list)) else float(value)
 
 
 class LegControllerNode(StackNode):
@@ -31,65 +43,98 @@ class LegControllerNode(StackNode):
         self.robot = load_robot(self.params['robot'])
         table = joint_table(self.robot)
         self.names = joint_names()
-        self.controller = LegController(LegKinematics.from_robot(self.robot),
-                                        LegControllerGains.from_robot(self.robot),
+        self.codec = cv.JointCodec(self.names)
+        gains = LegControllerGains.from_robot(self.robot)
+        try:
+            gains = gains.with_values(**{name: self.params[name] for name in GAIN_PARAMETERS
+                                         if self.params[name] is not None})
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f'leg_controller_node: {err}') from err
+        self.controller = LegController(LegKinematics.from_robot(self.robot), gains,
                                         float(self.robot.description.get('foot_radius_m', 0.0)),
                                         table.torque_limit_nm)
-        self.lockstep = self.params['lockstep']
+        # show the gains in force (the description's where none was given)
+        self.set_parameters([Parameter(name, value=_parameter_value(getattr(gains, name)))
+                             for name in GAIN_PARAMETERS if self.params[name] is None])
         self._joints, self._estimates, self._footholds = {}, {}, {}
         self.plans = PeriodicInput()
         self.grfs = PeriodicInput()
-        self._last = None               # (stamp, command msg)
-        self._blocked_since = None
-        self.counters.update(commands=0, damping=0)
-        self.pub = self.create_publisher(JointState, 'joint_commands', RELIABLE)
-        self.create_subscription(JointState, 'joint_states',
-                                 self.guarded('joint_states', self.on_joints), RELIABLE)
-        self.create_subscription(Odometry, 'state_estimate',
-                                 self.guarded('state_estimate', self.on_estimate), RELIABLE)
-        self.create_subscription(JointTrajectory, 'contact_plan',
-                                 self.guarded('contact_plan', self.on_plan), RELIABLE)
-        self.create_subscription(PoseArray, 'footholds',
-                                 self.guarded('footholds', self.on_footholds), RELIABLE)
-        self.create_subscription(JointTrajectory, 'grf', self.guarded('grf', self.on_grf),
-                                 RELIABLE)
-        self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
+        self._gaits = {}
+        self._last = None               # (stamp, command bytes)
+        self.counters.update(commands=0, damping=0, nonfinite_legs=0)
+        self.pub = self.advertise(JointState, 'joint_commands')
+        self.subscribe(JointState, 'joint_states', self.on_joints)
+        self.subscribe(Odometry, 'state_estimate', self.on_estimate)
+        self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
+        self.subscribe(PoseArray, 'footholds', self.on_footholds)
+        self.subscribe(JointTrajectory, 'grf', self.on_grf)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        if self.lockstep:
+            self.create_timer(0.05, self.watchdog, clock=self.wall_clock)
+
+    # ---- parameters ----------------------------------------------------------------------
+    def on_parameters(self, changes) -> SetParametersResult:
+        values = {c.name: c.value for c in changes if c.name in GAIN_PARAMETERS}
+        if values:
+            try:
+                self.controller.set_gains(self.controller.gains.with_values(**values))
+            except (ConfigError, TypeError, ValueError) as err:
+                return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _swing_height(self, gait_name: str) -> float:
+        if self.params['swing_height_m'] > 0.0:
+            return self.params['swing_height_m']
+        if gait_name not in self._gaits:
+            try:
+                self._gaits[gait_name] = load_gait(gait_name).swing_height_m
+            except ConfigError:
+                self._gaits[gait_name] = 0.06
+                self.warn_throttled('gait', f'unknown gait {gait_name!r} in the plan')
+        return self._gaits[gait_name]
 
     # ---- inputs --------------------------------------------------------------------------
-    def on_joints(self, msg: JointState) -> None:
-        state = cv.joint_state_from_msg(msg, self.names)
+    def on_joints(self, data: bytes) -> None:
+        state = self.codec.state_from_bytes(data)
         if self._last is not None and state.t_ns <= self._last[0]:
-            if state.t_ns == self._last[0]:
-                self.pub.publish(self._last[1])
+            if self.lockstep and state.t_ns == self._last[0]:
+                self.pub.publish(self._last[1])        # a lock-step resend: answer again
+            return
+        if not self.lockstep:
+            self._command(state.t_ns, state)
             return
         self._joints[state.t_ns] = state
         self.process()
 
-    def on_estimate(self, msg: Odometry) -> None:
-        state = cv.odometry_from_msg(msg)
+    def on_estimate(self, data: bytes) -> None:
+        state = cv.odometry_from_bytes(data)
         self._estimates[state.t_ns] = state
         if len(self._estimates) > 200:
             del self._estimates[min(self._estimates)]
-        self.process()
+        if self.lockstep:
+            self.process()
 
-    def on_plan(self, msg: JointTrajectory) -> None:
-        plan = cv.contact_plan_from_msg(msg)
+    def on_plan(self, data: bytes) -> None:
+        plan = cv.contact_plan_from_bytes(data)
         self.plans.add(plan.t_ns, plan.step_ns, plan)
-        self.process()
+        if self.lockstep:
+            self.process()
 
-    def on_footholds(self, msg: PoseArray) -> None:
-        t_ns, points = cv.footholds_from_msg(msg)
+    def on_footholds(self, data: bytes) -> None:
+        t_ns, points = cv.footholds_from_bytes(data)
         self._footholds[t_ns] = points
         if len(self._footholds) > 50:
             del self._footholds[min(self._footholds)]
-        self.process()
+        if self.lockstep:
+            self.process()
 
-    def on_grf(self, msg: JointTrajectory) -> None:
-        plan = cv.grf_from_msg(msg)
+    def on_grf(self, data: bytes) -> None:
+        plan = cv.grf_from_bytes(data)
         self.grfs.add(plan.t_ns, plan.step_ns, plan)
-        self.process()
+        if self.lockstep:
+            self.process()
 
-    # ---- steps ---------------------------------------------------------------------------
+    # ---- lock-step -----------------------------------------------------------------------
     def _ready(self, t: int) -> bool:
         if t not in self._estimates or not self.plans.ready(t) or not self.grfs.ready(t):
             return False
@@ -101,60 +146,69 @@ class LegControllerNode(StackNode):
             t = min(self._joints)
             self.plans.start(t)
             self.grfs.start(t)
-            waiting = self.lockstep and not self._ready(t)
-            if waiting and not force:
-                if self._blocked_since is None:
-                    self._blocked_since = time.monotonic()
-                return
-            if waiting:
+            if not self._ready(t):
+                if not force:
+                    return
                 self.count('timeouts')
                 self.plans.skip(t)
                 self.grfs.skip(t)
             force = False
-            self._blocked_since = None
             self._command(t, self._joints.pop(t))
             self._joints = {s: v for s, v in self._joints.items() if s > t}
             self._estimates = {s: v for s, v in self._estimates.items() if s >= t}
 
-    def _latest_estimate(self, t: int):
-        stamps = [s for s in self._estimates if s <= t]
-        return self._estimates[max(stamps)] if stamps else None
+    def watchdog(self) -> None:
+        """An input whose producer is gone from the graph does not block the loop."""
+        if self._joints and not all(self.producer_present(topic) for topic in
+                                    ('state_estimate', 'contact_plan', 'grf')):
+            self.warn_throttled('wait', 'an upstream node is missing: commanding without it')
+            self.process(force=True)
+
+    # ---- the command ---------------------------------------------------------------------
+    def _inputs_at(self, t: int):
+        if self.lockstep:
+            stamps = [s for s in self._estimates if s <= t]
+            estimate = self._estimates[max(stamps)] if stamps else None
+            return estimate, self.plans.at(t), self.grfs.at(t)
+        estimate = self._estimates[max(self._estimates)] if self._estimates else None
+        return estimate, self.plans.newest(), self.grfs.newest()
 
     def _command(self, t: int, joints) -> None:
         p = self.params
-        estimate = self._estimates.get(t) or self._latest_estimate(t)
-        plan, grf = self.plans.at(t), self.grfs.at(t)
+        estimate, plan, grf = self._inputs_at(t)
         footholds = self._footholds.get(plan.t_ns) if plan is not None else None
 
-        def stale(stamp, timeout_s):
-            return stamp is None or t - stamp > cv.seconds_to_ns(timeout_s)
+        def fresh(stamp, timeout_s):
+            return stamp is not None and t - stamp <= cv.seconds_to_ns(timeout_s)
 
-        if (stale(None if estimate is None else estimate.t_ns, p['estimate_timeout_s'])
-                or stale(None if plan is None else plan.t_ns, p['plan_timeout_s'])
-                or stale(None if grf is None else grf.t_ns, p['grf_timeout_s'])
-                or footholds is None or t >= plan.t_ns + plan.horizon_ns):
+        ok = (fresh(None if estimate is None else estimate.t_ns, p['estimate_timeout_s'])
+              and fresh(None if plan is None else plan.t_ns, p['plan_timeout_s'])
+              and fresh(None if grf is None else grf.t_ns, p['grf_timeout_s'])
+              and footholds is not None and plan.t_ns <= t < plan.t_ns + plan.horizon_ns
+              and grf.t_ns <= t)
+        if not ok:
             self.count('damping')
             self.warn_throttled('damp', 'estimate, plan or GRFs missing or stale: damping')
-            effort = self.controller.damping(joints.qd_radps, p['damping_kd'])
+            command = self.controller.damping(joints.q_rad, p['damping_kd'])
             self.controller.reset(t / cv.NS_PER_S)
         else:
             contact = plan.at(t)
             k = min((t - grf.t_ns) // grf.step_ns, grf.forces_world.shape[0] - 1)
-            effort = self.controller.update(t / cv.NS_PER_S, LegInputs(
+            out = self.controller.update(t / cv.NS_PER_S, LegInputs(
                 joints.q_rad, joints.qd_radps, estimate.p_world, estimate.v_world,
                 estimate.R_world_body, estimate.w_body, contact.contact,
                 contact.swing_progress, contact.swing_duration_s, footholds,
-                np.where(contact.contact[:, None], grf.forces_world[k], 0.0)))
-        msg = cv.joint_command_msg(t, self.names, effort)
-        self._last = (t, msg)
+                np.where(contact.contact[:, None], grf.forces_world[k], 0.0),
+                self._swing_height(plan.gait)))
+            command = out.command
+            if out.nonfinite.any():
+                self.count('nonfinite_legs', int(out.nonfinite.sum()))
+                self.warn_throttled('nonfinite', f'non-finite leg command on legs '
+                                    f'{np.flatnonzero(out.nonfinite).tolist()}: damped')
+        data = self.codec.command_bytes(t, command)
+        self._last = (t, data)
         self.count('commands')
-        self.pub.publish(msg)
-
-    def watchdog(self) -> None:
-        if self._blocked_since is not None and \
-                time.monotonic() - self._blocked_since > self.params['input_wait_s']:
-            self.warn_throttled('wait', 'lock-step: inputs missing; commanding without them')
-            self.process(force=True)
+        self.pub.publish(data)
 
 
 def main(args=None) -> int:

@@ -26,10 +26,14 @@ class PeriodicInput:
     def add(self, t_ns: int, period_ns: int, message) -> None:
         self.messages[t_ns] = message
         self.periods[t_ns] = period_ns
+        if self.latest is None or t_ns > self.latest:
+            self.latest = t_ns
         if len(self.messages) > self.keep:
             for stamp in sorted(self.messages)[:-self.keep]:
                 del self.messages[stamp]
                 del self.periods[stamp]
+        if self.latest not in self.messages:
+            self.latest = max(self.messages) if self.messages else None
 
     def ready(self, t_ns: int) -> bool:
         """Whether every message due for step t has arrived (advances `due`)."""
@@ -47,6 +51,10 @@ class PeriodicInput:
     def skip(self, t_ns: int) -> None:
         """Give up waiting at step t (a timeout): the next message is due after t."""
         self.due = t_ns + 1
+
+    def newest(self):
+        """The newest message (realtime: whatever arrived last by stamp), or None."""
+        return self.messages[self.latest] if self.latest is not None else None
 
     def at(self, t_ns: int):
         """The newest message usable at step t (stamp <= t, or < t if strict), or None."""

@@ -3,11 +3,14 @@
 Subscribes state_estimate, joint_states (the stance feet from leg kinematics),
 contact_plan (the gait it names, sampled at the MPC step), cmd_vel; publishes grf (the
 forces over the horizon, world frame, stamped with the estimate's stamp; the next tick is
-one MPC step later) and diagnostics (status, solve time, iterations, QP failures).
+one MPC step later), mpc/status (per tick: qp_status, solve time, iterations, safe stance),
+mpc/reference (the reference state at the tick) and diagnostics.
+It ticks on the first estimate stamped at or after its next tick time (lock-step: that
+estimate and the joint states and plan for it; realtime: the newest joint states and plan).
 A missing or stale plan or estimate gives a safe stance: m g / 4 upwards on every foot.
+In one process with realtime mode, bringup spins this node in its own thread, so a tick
+never blocks the leg loop.
 """
-import time
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
@@ -16,6 +19,7 @@ from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core import so3
 from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.leg_kinematics import LegKinematics, joint_names
@@ -29,7 +33,7 @@ from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
-from .node_base import RELIABLE, StackNode, run
+from .node_base import StackNode, run
 
 
 class MpcNode(StackNode):
@@ -53,28 +57,25 @@ class MpcNode(StackNode):
         self.core = GaitMpc(self.robot, load_gait('trot'), self.weights, self.settings,
                             Ground(mu=p['mu']))
         self.step_ns = cv.seconds_to_ns(p['dt_s'])
-        self.lockstep = p['lockstep']
+        self.codec = cv.JointCodec(self.names)
         self.command = Command(height_m=self._height())
         self._estimates, self._joints = {}, {}
         self.plans = PeriodicInput()
         self._next_tick = None
-        self._last = None                # (stamp, grf msg)
-        self._blocked_since = None
+        self._last = None                # (stamp, grf bytes)
         self._reset = False
         self.last_output = None
-        self.counters.update(ticks=0, qp_failures=0, safe_stance=0)
-        self.pub = self.create_publisher(JointTrajectory, 'grf', RELIABLE)
-        self.pub_status = self.create_publisher(DiagnosticArray, 'mpc/status', RELIABLE)
-        self.create_subscription(Odometry, 'state_estimate',
-                                 self.guarded('state_estimate', self.on_estimate), RELIABLE)
-        self.create_subscription(JointState, 'joint_states',
-                                 self.guarded('joint_states', self.on_joints), RELIABLE)
-        self.create_subscription(JointTrajectory, 'contact_plan',
-                                 self.guarded('contact_plan', self.on_plan), RELIABLE)
-        self.create_subscription(Twist, 'cmd_vel', self.guarded('cmd_vel', self.on_cmd_vel),
-                                 RELIABLE)
+        self.counters.update(ticks=0, qp_solved=0, qp_failures=0, no_qp_ticks=0,
+                             safe_stance=0)
+        self.pub = self.advertise(JointTrajectory, 'grf')
+        self.pub_status = self.advertise(DiagnosticArray, 'mpc/status')
+        self.pub_reference = self.advertise(Odometry, 'mpc/reference')
+        self.subscribe(Odometry, 'state_estimate', self.on_estimate)
+        self.subscribe(JointState, 'joint_states', self.on_joints)
+        self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
+        self.subscribe(Twist, 'cmd_vel', self.on_cmd_vel, raw=False)
         self.add_on_set_parameters_callback(self.on_parameters)
-        self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
+        self.create_timer(0.05, self.watchdog, clock=self.wall_clock)
 
     # ---- parameters ----------------------------------------------------------------------
     def _height(self) -> float:
@@ -113,28 +114,36 @@ class MpcNode(StackNode):
     def on_cmd_vel(self, msg: Twist) -> None:
         self.command = cv.command_from_twist(msg, self._height())
 
-    def on_plan(self, msg: JointTrajectory) -> None:
-        plan = cv.contact_plan_from_msg(msg)
+    def on_plan(self, data: bytes) -> None:
+        plan = cv.contact_plan_from_bytes(data)
         self.plans.add(plan.t_ns, plan.step_ns, plan)
         self.process()
 
-    def on_joints(self, msg: JointState) -> None:
-        state = cv.joint_state_from_msg(msg, self.names)
-        if self._last is None or state.t_ns > self._last[0]:
-            self._joints[state.t_ns] = state
-            self.process()
+    def on_joints(self, data: bytes) -> None:
+        t_ns = cv.stamp_of(data)
+        if self.lockstep and self._next_tick is not None and t_ns < self._next_tick:
+            return                     # not a tick's: not decoded
+        state = self.codec.state_from_bytes(data)
+        if self.lockstep:
+            if self._last is None or state.t_ns > self._last[0]:
+                self._joints[state.t_ns] = state
+                self.process()
+        else:
+            self._joints = {state.t_ns: state}
 
-    def on_estimate(self, msg: Odometry) -> None:
-        state = cv.odometry_from_msg(msg)
-        if self._last is not None and state.t_ns <= self._last[0]:
-            if state.t_ns == self._last[0]:
-                self.pub.publish(self._last[1])
+    def on_estimate(self, data: bytes) -> None:
+        t_ns = cv.stamp_of(data)
+        if self._last is not None and t_ns <= self._last[0]:
+            if self.lockstep and t_ns == self._last[0]:
+                self.pub.publish(self._last[1])     # a lock-step resend: answer again
             return
+        if self._next_tick is not None and t_ns < self._next_tick:
+            return                     # between ticks: not decoded
+        state = cv.odometry_from_bytes(data)
         if self._next_tick is None:
             self._next_tick = state.t_ns
-        if state.t_ns >= self._next_tick:
-            self._estimates[state.t_ns] = state
-            self.process()
+        self._estimates[state.t_ns] = state
+        self.process()
 
     # ---- ticks ---------------------------------------------------------------------------
     def process(self, force: bool = False) -> None:
@@ -143,20 +152,18 @@ class MpcNode(StackNode):
             self.plans.start(t)
             waiting = self.lockstep and (t not in self._joints or not self.plans.ready(t))
             if waiting and not force:
-                if self._blocked_since is None:
-                    self._blocked_since = time.monotonic()
                 return
             if waiting:
                 self.count('timeouts')
                 self.plans.skip(t)
             force = False
-            self._blocked_since = None
             estimate = self._estimates.pop(t)
             joints = self._joints.get(t) or (self._joints[max(self._joints)]
                                              if self._joints else None)
             self._tick(t, estimate, joints)
             self._estimates = {s: v for s, v in self._estimates.items() if s >= self._next_tick}
-            self._joints = {s: v for s, v in self._joints.items() if s > t}
+            if self.lockstep:
+                self._joints = {s: v for s, v in self._joints.items() if s > t}
 
     def _safe_forces(self) -> np.ndarray:
         forces = np.zeros((self.settings.horizon, 4, 3))
@@ -172,10 +179,12 @@ class MpcNode(StackNode):
         return now > 0 and now - t_ns > cv.seconds_to_ns(self.params['estimate_timeout_s'])
 
     def _tick(self, t_ns: int, estimate, joints) -> None:
-        plan = self.plans.at(t_ns)
-        stale_plan = plan is None or t_ns - plan.t_ns > cv.seconds_to_ns(
+        plan = self.plans.at(t_ns) if self.lockstep else self.plans.newest()
+        stale_plan = plan is None or abs(t_ns - plan.t_ns) > cv.seconds_to_ns(
             self.params['plan_timeout_s'])
-        if stale_plan or joints is None or self._estimate_is_stale(t_ns):
+        safe = stale_plan or joints is None or self._estimate_is_stale(t_ns)
+        out = None
+        if safe:
             self.count('safe_stance')
             self.warn_throttled('safe', 'stale or missing estimate, contact plan or joint '
                                 'states: safe stance')
@@ -199,7 +208,9 @@ class MpcNode(StackNode):
             self.count('ticks')
             if out.mpc.failed:
                 self.count('qp_failures')
-            elif not out.mpc.solved:
+            elif out.mpc.solved:
+                self.count('qp_solved')
+            else:
                 self.count('no_qp_ticks')
             predicted = out.mpc.predicted_forces
             if predicted is not None and np.all(np.isfinite(predicted)):
@@ -207,29 +218,43 @@ class MpcNode(StackNode):
                 forces[0] = out.mpc.forces_world
             else:
                 forces = np.repeat(out.mpc.forces_world[None], self.settings.horizon, axis=0)
-        msg = cv.grf_msg(cv.GrfPlan(t_ns, self.step_ns, forces))
-        self._last = (t_ns, msg)
+        data = cv.grf_bytes(cv.GrfPlan(t_ns, self.step_ns, forces))
+        self._last = (t_ns, data)
         self._next_tick = t_ns + self.step_ns
-        self.pub.publish(msg)
-        self._publish_status(t_ns, plan, safe=stale_plan or joints is None)
+        self.pub.publish(data)
+        self._publish_status(t_ns, plan, out)
+        if out is not None:
+            self._publish_reference(t_ns, out.reference)
 
-    def _publish_status(self, t_ns: int, plan, safe: bool) -> None:
-        """Per tick, stamped with the tick: QP status, solve time, iterations, the plan used."""
-        out = self.last_output
-        values = {'safe_stance': safe, 'plan_stamp_ns': None if plan is None else plan.t_ns,
-                  'gait': self.core.gait.name}
-        if out is not None and not safe:
-            values.update(status=out.mpc.status, solve_ms=f'{out.mpc.solve_ms:.3f}',
-                          iterations=out.mpc.iterations)
-        level = DiagnosticStatus.OK if not safe and values.get('status') == 0 else \
-            DiagnosticStatus.WARN
-        status = DiagnosticStatus(level=level, name='mpc_node/tick',
-                                  message='safe stance' if safe else 'solved'
-                                  if level == DiagnosticStatus.OK else 'QP fallback')
+    def _publish_status(self, t_ns: int, plan, out) -> None:
+        """Per tick, stamped with the tick, about THIS tick: qp_status 0 solved, 1/2 a
+        fallback after a failed solve, -1 no QP (no stance foot in the horizon), 'none' on a
+        safe stance (no MPC ran: solve_ms 0, iterations 0)."""
+        values = {'safe_stance': out is None,
+                  'plan_stamp_ns': -1 if plan is None else plan.t_ns,
+                  'gait': self.core.gait.name, 'tick_period_ms': self.step_ns / 1e6}
+        if out is None:
+            values.update(qp_status='none', solve_ms='0.000', iterations=0)
+            level, message = DiagnosticStatus.WARN, 'safe stance'
+        else:
+            mpc = out.mpc
+            values.update(qp_status=mpc.status, solve_ms=f'{mpc.solve_ms:.3f}',
+                          iterations=mpc.iterations)
+            level = DiagnosticStatus.OK if not mpc.failed else DiagnosticStatus.WARN
+            message = 'solved' if mpc.solved else ('no QP: no stance foot in the horizon'
+                                                   if not mpc.failed else 'QP fallback')
+        status = DiagnosticStatus(level=level, name='mpc_node/tick', message=message)
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = cv.to_stamp(t_ns)
         self.pub_status.publish(array)
+
+    def _publish_reference(self, t_ns: int, reference) -> None:
+        """The reference state the MPC tracks, at the tick's first horizon step."""
+        R = reference.R_world_body[0]
+        self.pub_reference.publish(cv.odometry_bytes(
+            t_ns, reference.p_world[0], so3.quat_from_matrix(R), reference.v_world[0],
+            reference.w_body[0], R_world_body=R))
 
     def watchdog(self) -> None:
         if not self.lockstep and self._last is not None:
@@ -238,21 +263,18 @@ class MpcNode(StackNode):
             if self._estimate_is_stale(self._last[0]) and now >= self._next_tick:
                 self.count('safe_stance')
                 self.warn_throttled('silent', 'no state estimate: safe stance')
-                msg = cv.grf_msg(cv.GrfPlan(now, self.step_ns, self._safe_forces()))
-                self._last = (now, msg)
+                data = cv.grf_bytes(cv.GrfPlan(now, self.step_ns, self._safe_forces()))
+                self._last = (now, data)
                 self._next_tick = now + self.step_ns
-                self.pub.publish(msg)
-        if self._blocked_since is not None and \
-                time.monotonic() - self._blocked_since > self.params['input_wait_s']:
-            self.warn_throttled('wait', 'lock-step: plan or joint states missing; ticking')
+                self.pub.publish(data)
+                self._publish_status(now, None, None)
+        if self.lockstep and self._estimates and not all(
+                self.producer_present(topic) for topic in ('joint_states', 'contact_plan')):
+            self.warn_throttled('wait', 'lock-step: no joint states or plan producer; ticking')
             self.process(force=True)
 
     def diagnostic_values(self) -> dict:
-        out = self.last_output
-        if out is None:
-            return {}
-        return {'status': out.mpc.status, 'solve_ms': f'{out.mpc.solve_ms:.3f}',
-                'iterations': out.mpc.iterations, 'gait': self.core.gait.name}
+        return {'gait': self.core.gait.name}
 
 
 def main(args=None) -> int:

@@ -1,8 +1,9 @@
-"""What every node of the stack shares: QoS, parameter declaration, counters, throttled
-rejection of bad messages, diagnostics, and a `run(node_class)` main for executables."""
+"""What every node of the stack shares: QoS per mode, raw (serialized) subscriptions and
+publishers, parameter declaration, counters, throttled rejection of bad messages,
+diagnostics, and a `run(node_class)` main for executables."""
 import sys
 import time
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -21,6 +22,24 @@ RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 #: /clock: reliable, last value only.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE)
+#: Realtime control topics where only the newest matters: best effort (it accepts reliable
+#: and best-effort publishers), depth 1, so a slow consumer never acts on a queued old one.
+LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                    reliability=ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.VOLATILE)
+#: Realtime sensor streams the estimator integrates (every sample counts): best effort as
+#: IMU drivers publish (sensor-data QoS), a short queue.
+SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                    reliability=ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.VOLATILE)
+
+
+def qos_for(mode: str, kind: str = 'latest') -> QoSProfile:
+    """The QoS of a control topic: RELIABLE in lock-step; in realtime LATEST ('latest') or
+    SENSOR ('sensor')."""
+    if mode == 'lockstep':
+        return RELIABLE
+    return SENSOR if kind == 'sensor' else LATEST
 
 
 class StackNode(Node):
@@ -35,6 +54,8 @@ class StackNode(Node):
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         self.params = parameters.declare(self, self.TABLE)
+        self.mode = self.params.get('mode', 'lockstep')
+        self.lockstep = self.mode == 'lockstep'
         # live-tunable parameters: once ROS has accepted a change (ranges, read-only and the
         # nodes' own on-set checks), mirror it into self.params, which the nodes read
         self.add_post_set_parameters_callback(self._mirror_parameters)
@@ -74,6 +95,31 @@ class StackNode(Node):
             except MessageError as err:
                 self.reject(topic, err)
         return wrapper
+
+    def subscribe(self, msg_type, topic: str, callback: Callable, kind: str = 'latest',
+                  raw: bool = True, qos: Optional[QoSProfile] = None):
+        """A guarded subscription with the mode's QoS (qos_for); raw: the callback gets the
+        serialized message (bytes), decoded by nodes/conversions."""
+        return self.create_subscription(msg_type, topic, self.guarded(topic, callback),
+                                        qos or qos_for(self.mode, kind), raw=raw)
+
+    def advertise(self, msg_type, topic: str, kind: str = 'latest'):
+        """A publisher with the mode's QoS (reliable in lock-step; in realtime reliable too
+        for `latest` topics, which best-effort and reliable subscribers both accept, and
+        best effort for sensor streams)."""
+        if self.lockstep:
+            qos = RELIABLE
+        elif kind == 'sensor':
+            qos = SENSOR
+        else:
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        return self.create_publisher(msg_type, topic, qos)
+
+    def producer_present(self, topic: str) -> bool:
+        """Whether anything publishes `topic` (lock-step waits for an input while its
+        producer exists: a slow machine delays a step, it does not time it out)."""
+        return self.count_publishers(topic) > 0
 
     def diagnostic_values(self) -> dict:
         """Extra key/values for diagnostics (override)."""

@@ -36,6 +36,11 @@ class Param:
     choices: Optional[Sequence[str]] = None
 
 
+_TYPES = {DOUBLE: Parameter.Type.DOUBLE, INTEGER: Parameter.Type.INTEGER,
+          STRING: Parameter.Type.STRING, BOOL: Parameter.Type.BOOL,
+          DOUBLES: Parameter.Type.DOUBLE_ARRAY}
+
+
 def descriptor(param: Param) -> ParameterDescriptor:
     text = param.description
     if param.choices:
@@ -55,9 +60,11 @@ def declare(node, table: Sequence[Param]) -> dict:
     """Declare every row on `node`; {name: value}. Raises ConfigError on a bad override."""
     values = {}
     for param in table:
-        # An empty array default gives rclpy no type: declare the type itself (value None).
-        default = Parameter.Type.DOUBLE_ARRAY if (param.type == DOUBLES
-                                                  and not param.default) else param.default
+        # An empty array default gives rclpy no type, and None means "the node fills it in
+        # from the robot description": declare the type itself (value None).
+        default = param.default
+        if param.default is None or (param.type == DOUBLES and not param.default):
+            default = _TYPES[param.type]
         try:
             value = node.declare_parameter(param.name, default, descriptor(param)).value
         except (ParameterException, TypeError, ValueError) as err:
@@ -78,27 +85,40 @@ def check_choice(table: Sequence[Param], name: str, value) -> Optional[str]:
 
 
 # ---- shared rows ---------------------------------------------------------------------------
+MODES = ('lockstep', 'realtime')
 ROBOT = Param('robot', STRING, 'panther', 'robot description name (config/robots/<robot>.yaml)'
               ' or path')
-LOCKSTEP = Param('lockstep', BOOL, True, 'lock-step: compute step t_k only from inputs stamped'
-                 ' for t_k (buffer until they arrive); false: latest inputs, paced by arrival')
-INPUT_WAIT = Param('input_wait_s', DOUBLE, 1.0, 'lock-step: wall seconds to wait for a missing'
-                   ' input before computing without it (counted as a timeout)', (0.001, 60.0),
-                   read_only=False)
+MODE = Param('mode', STRING, 'lockstep', 'lockstep: step t is computed from the inputs stamped '
+             'for t (the sim waits for the answers: deterministic); realtime: the newest '
+             'inputs, paced by their arrival, judged stale on their stamps', choices=MODES)
 DIAGNOSTICS = Param('diagnostics_period_s', DOUBLE, 1.0, 'diagnostics period (wall s)',
                     (0.05, 60.0))
 
 SIM = (
-    ROBOT,
-    Param('mode', STRING, 'lockstep', 'lockstep: physics waits for the joint command answering'
-          ' the last joint states (and the GRFs on MPC ticks); realtime: wall-clock paced',
-          choices=('lockstep', 'realtime')),
+    ROBOT, MODE, DIAGNOSTICS,
     Param('gui', BOOL, False, 'PyBullet GUI instead of DIRECT'),
-    Param('physics_dt_s', DOUBLE, 0.001, 'physics step (s)', (1e-4, 0.01)),
-    Param('publish_period_steps', INTEGER, 1, 'joint_states and imu/data every N physics steps',
-          (1, 100)),
-    Param('ground_truth_period_steps', INTEGER, 10, 'ground_truth/odom every N physics steps',
-          (1, 10000)),
+    Param('physics_dt_s', DOUBLE, 0.001, 'physics step (s); the joint command law runs at '
+          'this rate', (1e-4, 0.01)),
+    Param('joint_state_rate_hz', DOUBLE, 500.0, 'encoder sample rate (joint_states); a '
+          'divisor of the physics rate', (10.0, 10000.0)),
+    Param('imu_rate_hz', DOUBLE, 500.0, 'IMU sample rate (imu/data); a divisor of the physics '
+          'rate', (10.0, 10000.0)),
+    Param('ground_truth_rate_hz', DOUBLE, 100.0, 'ground_truth/odom and '
+          'ground_truth/foot_forces rate', (1.0, 10000.0)),
+    Param('clock_rate_hz', DOUBLE, 250.0, '/clock rate (sim time for the nodes\' timers and '
+          'staleness checks; their control inputs carry their own stamps)', (1.0, 10000.0)),
+    Param('real_time_factor', DOUBLE, 1.0, 'realtime: sim time advances at this factor of the '
+          'wall clock and never waits', (0.001, 1.0)),
+    Param('imu_phase_offset', DOUBLE, 0.25, 'realtime: IMU sample times after the encoder '
+          'samples, as a fraction of the IMU period', (0.0, 0.99)),
+    Param('joint_state_latency_s', DOUBLE, 0.0002, 'realtime: encoder sample -> joint_states '
+          'publication (sim s)', (0.0, 0.1)),
+    Param('imu_latency_s', DOUBLE, 0.0005, 'realtime: IMU sample -> imu/data publication '
+          '(sim s)', (0.0, 0.1)),
+    Param('sensor_jitter_s', DOUBLE, 0.00005, 'realtime: 1-sigma jitter of sample stamps and '
+          'of publication delays (sim s)', (0.0, 0.001)),
+    Param('sensor_drop_rate', DOUBLE, 0.0, 'realtime: probability that a sample is never '
+          'published', (0.0, 0.5)),
     Param('slope_rad', DOUBLE, 0.0, 'ground slope about the world y axis (rad)', (-0.4, 0.4)),
     Param('friction', DOUBLE, 0.8, 'foot-ground friction coefficient', (0.05, 3.0)),
     Param('start', STRING, 'stand', 'initial pose', choices=('stand', 'crouch')),
@@ -116,29 +136,33 @@ SIM = (
     Param('imu_accel_bias_mps2', DOUBLES, [0.0, 0.0, 0.0], 'accelerometer bias (m/s^2)'),
     Param('push_duration_s', DOUBLE, 0.1, 'duration of a push from sim/push (s)', (0.0, 10.0),
           read_only=False),
-    Param('lockstep_timeout_s', DOUBLE, 2.0, 'lock-step: wall seconds to wait for a command or'
-          ' GRFs before stepping with damping (counted as a timeout)', (0.01, 600.0),
-          read_only=False),
+    Param('lockstep_timeout_s', DOUBLE, 10.0, 'lock-step: wall seconds without the answer to '
+          'the published sensors (while a controller is connected) before stepping with '
+          'damping (counted as a timeout)', (0.01, 600.0), read_only=False),
     Param('startup_timeout_s', DOUBLE, 60.0, 'lock-step: wall seconds to wait for the first'
-          ' command', (0.1, 3600.0)),
+          ' answer', (0.1, 3600.0)),
     Param('resend_period_s', DOUBLE, 0.25, 'lock-step: republish the current sensors after this'
           ' many wall seconds without an answer (late subscribers)', (0.01, 10.0)),
-    Param('command_timeout_s', DOUBLE, 0.05, 'realtime: command age (sim s) before the sim'
-          ' damps the joints', (0.001, 10.0), read_only=False),
+    Param('command_timeout_s', DOUBLE, 0.02, 'realtime: joint command age (sim s, judged on '
+          'its stamp) before the sim damps the joints', (0.001, 10.0), read_only=False),
     Param('stop_after_s', DOUBLE, 0.0, 'pause the physics at this sim time (0: never)',
           (0.0, 1e6), read_only=False),
-    DIAGNOSTICS,
 )
 
-ESTIMATOR = (ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS)
+ESTIMATOR = (
+    ROBOT, MODE, DIAGNOSTICS,
+    Param('imu_rate_hz', DOUBLE, 500.0, 'nominal IMU rate (for counting gaps)', (1.0, 10000.0)),
+    Param('imu_timeout_s', DOUBLE, 0.02, 'the newest IMU sample may be this much older than a '
+          'joint state (s); else no estimate (counted)', (0.001, 1.0), read_only=False),
+)
 
 SCHEDULER = (
-    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
+    ROBOT, MODE, DIAGNOSTICS,
     Param('gait', STRING, 'trot', 'commanded gait (switchable at run time)', read_only=False,
           choices=GAIT_NAMES),
-    Param('plan_step_s', DOUBLE, 0.01, 'contact plan sample step = its publication period (s)',
+    Param('plan_step_s', DOUBLE, 0.02, 'contact plan sample step = its publication period (s)',
           (0.001, 0.1)),
-    Param('plan_horizon_s', DOUBLE, 0.6, 'contact plan length (s)', (0.05, 5.0)),
+    Param('plan_horizon_s', DOUBLE, 0.3, 'contact plan length (s)', (0.05, 5.0)),
     Param('slope_rad', DOUBLE, 0.0, 'ground slope for the footholds (rad)', (-0.4, 0.4)),
     Param('cmd_vel_timeout_s', DOUBLE, 0.0, 'cmd_vel age (wall s, judged on arrival) before it'
           ' falls back to zero; 0: hold the last', (0.0, 3600.0), read_only=False),
@@ -146,7 +170,7 @@ SCHEDULER = (
 
 WEIGHT_TERMS = ('p', 'v', 'R', 'w')
 MPC = (
-    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
+    ROBOT, MODE, DIAGNOSTICS,
     Param('horizon', INTEGER, 7, 'MPC horizon (steps); changes the QP structure', (2, 50)),
     Param('dt_s', DOUBLE, 0.02, 'MPC step (s), also its tick period', (0.002, 0.1)),
     Param('formulation', STRING, 'vecR', 'linearization', choices=('vecR', 'eta')),
@@ -157,10 +181,10 @@ MPC = (
     Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0)),
     Param('height_m', DOUBLE, 0.0, 'commanded body height (m); 0: the robot nominal height',
           (0.0, 1.0), read_only=False),
-    Param('estimate_timeout_s', DOUBLE, 0.05, 'estimate age (sim s) before a safe stance',
-          (0.001, 10.0), read_only=False),
-    Param('plan_timeout_s', DOUBLE, 0.1, 'contact plan age (sim s) before a safe stance',
-          (0.001, 10.0), read_only=False),
+    Param('estimate_timeout_s', DOUBLE, 0.05, 'realtime: estimate age (s, against the node '
+          'clock) before a safe stance', (0.001, 10.0), read_only=False),
+    Param('plan_timeout_s', DOUBLE, 0.1, 'contact plan age (s, against the estimate stamp) '
+          'before a safe stance', (0.001, 10.0), read_only=False),
     *(Param(f'weights.{stage}.{term}', DOUBLES, [], f'{stage} weight of {term} (3 values);'
             ' empty: the preset', read_only=False)
       for stage in ('stage', 'terminal') for term in WEIGHT_TERMS),
@@ -169,21 +193,36 @@ MPC = (
 )
 
 LEG_CONTROLLER = (
-    ROBOT, LOCKSTEP, INPUT_WAIT, DIAGNOSTICS,
-    Param('grf_timeout_s', DOUBLE, 0.1, 'GRF age (sim s) before the legs damp', (0.001, 10.0),
-          read_only=False),
-    Param('estimate_timeout_s', DOUBLE, 0.05, 'estimate age (sim s) before the legs damp',
-          (0.001, 10.0), read_only=False),
-    Param('plan_timeout_s', DOUBLE, 0.2, 'plan age (sim s) before the legs damp',
-          (0.001, 10.0), read_only=False),
+    ROBOT, MODE, DIAGNOSTICS,
+    Param('grf_timeout_s', DOUBLE, 0.1, 'GRF age (s, against the joint state stamp) before '
+          'the legs damp', (0.001, 10.0), read_only=False),
+    Param('estimate_timeout_s', DOUBLE, 0.02, 'estimate age (s, against the joint state '
+          'stamp) before the legs damp', (0.001, 10.0), read_only=False),
+    Param('plan_timeout_s', DOUBLE, 0.1, 'plan age (s, against the joint state stamp) before '
+          'the legs damp', (0.001, 10.0), read_only=False),
     Param('damping_kd', DOUBLE, 0.5, 'joint damping (N m s/rad) of the safe output',
           (0.0, 20.0), read_only=False),
+    Param('swing_height_m', DOUBLE, 0.0, 'swing apex above the higher end point (m); 0: the '
+          'gait preset\'s', (0.0, 0.3), read_only=False),
+    # None: the robot description's leg_controller section gives the value at start-up
+    Param('swing_kp_cartesian_npm', DOUBLES, None, 'swing foot Cartesian stiffness, body x y z '
+          '(N/m); default: the robot description', read_only=False),
+    Param('swing_kd_cartesian_nspm', DOUBLES, None, 'swing foot Cartesian damping (N s/m); '
+          'default: the robot description', read_only=False),
+    Param('swing_joint_kp', DOUBLE, None, 'swing joint PD stiffness sent with the targets '
+          '(N m/rad); default: the robot description', (0.0, 200.0), read_only=False),
+    Param('swing_joint_kd', DOUBLE, None, 'swing joint PD damping (N m s/rad); default: the '
+          'robot description', (0.0, 20.0), read_only=False),
+    Param('stance_joint_kd', DOUBLE, None, 'stance joint damping (N m s/rad); default: the '
+          'robot description', (0.0, 20.0), read_only=False),
 )
 
 BRINGUP = (
     ROBOT,
     Param('backend', STRING, 'sim', 'sim: PyBullet; hardware: the CAN hardware interface',
           choices=('sim', 'hardware')),
+    Param('mode', STRING, '', 'lockstep | realtime for every node (empty: the backend\'s '
+          'default, lockstep for sim, realtime for hardware)', choices=('',) + MODES),
     Param('executor', STRING, 'events', 'rclpy executor', choices=('events', 'single')),
     Param('hil', BOOL, False, 'backend hardware only: hardware-in-the-loop rehearsal, the '
           'CAN node against emulated drives whose motors are the PyBullet joints'),

@@ -1,23 +1,29 @@
-"""state_estimator_node: IMU + joint encoders -> nav_msgs/Odometry (core.state_estimator).
+"""state_estimator_node: IMU + joint encoders -> nav_msgs/Odometry (core.sensor_fusion in
+front of core.state_estimator).
 
-Subscribes joint_states, imu/data, contact_plan (which feet are down); publishes
-state_estimate (REP 105: pose in odom, twist in the body frame). Lock-step: the estimate for
-step t uses the joint states and IMU stamped t and the newest plan stamped before t.
+Subscribes joint_states, imu/data (best effort in realtime: IMU drivers publish sensor-data
+QoS; a best-effort subscription accepts reliable publishers too), contact_plan (which feet
+are down); publishes state_estimate (REP 105: pose in odom, twist in the body frame), one
+per joint_states sample, stamped with it. The IMU and the encoders may have their own stamps,
+rates and latencies: the filter propagates on the IMU samples and corrects with the leg
+kinematics at each joint-state stamp (late, out-of-order and missing samples are counted).
+Lock-step: the estimate for t waits for an IMU sample at or after t and the newest plan
+stamped before t; realtime: it is computed as soon as the joint state arrives.
 """
-import time
-
 import numpy as np
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.leg_kinematics import joint_names
 from ..core.robot import load_robot
+from ..core.sensor_fusion import FusionSettings, SensorFusion
 from ..core.state_estimator import StateEstimator
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
-from .node_base import RELIABLE, StackNode, run
+from .node_base import StackNode, run
 
 
 class StateEstimatorNode(StackNode):
@@ -25,94 +31,109 @@ class StateEstimatorNode(StackNode):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('state_estimator_node', **kwargs)
-        self.robot = load_robot(self.params['robot'])
-        self.estimator = StateEstimator.from_robot(self.robot)
-        self.names = joint_names()
-        self.lockstep = self.params['lockstep']
-        self._joints, self._imu = {}, {}
+        p = self.params
+        self.robot = load_robot(p['robot'])
+        self.fusion = SensorFusion(StateEstimator.from_robot(self.robot), self._fusion_settings())
+        self.codec = cv.JointCodec(joint_names())
         self.plans = PeriodicInput(strict=True)
-        self._last_t = None
-        self._last_msg = None
-        self._blocked_since = None
+        self._joints = []                  # lock-step: joint states waiting for their inputs
+        self._last = None                  # (stamp, estimate bytes)
         self.counters.update(estimates=0)
-        self.pub = self.create_publisher(Odometry, 'state_estimate', RELIABLE)
-        self.create_subscription(JointState, 'joint_states',
-                                 self.guarded('joint_states', self.on_joints), RELIABLE)
-        self.create_subscription(Imu, 'imu/data', self.guarded('imu/data', self.on_imu),
-                                 RELIABLE)
-        self.create_subscription(JointTrajectory, 'contact_plan',
-                                 self.guarded('contact_plan', self.on_plan), RELIABLE)
-        self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
+        self.pub = self.advertise(Odometry, 'state_estimate')
+        self.subscribe(JointState, 'joint_states', self.on_joints, 'sensor')
+        self.subscribe(Imu, 'imu/data', self.on_imu, 'sensor')
+        self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        if self.lockstep:
+            self.create_timer(0.05, self.watchdog, clock=self.wall_clock)
 
-    def on_joints(self, msg: JointState) -> None:
-        state = cv.joint_state_from_msg(msg, self.names)
-        if self._duplicate(state.t_ns):
-            return
-        self._joints[state.t_ns] = state
-        self.process()
+    def _fusion_settings(self) -> FusionSettings:
+        p = self.params
+        return FusionSettings(imu_period_s=1.0 / p['imu_rate_hz'],
+                              imu_timeout_s=p['imu_timeout_s'])
 
-    def on_imu(self, msg: Imu) -> None:
-        reading = cv.imu_from_msg(msg)
-        t_ns = cv.stamp_ns(msg.header.stamp)
-        if self._duplicate(t_ns):
-            return
-        self._imu[t_ns] = reading
-        self.process()
+    def on_parameters(self, changes) -> SetParametersResult:
+        for change in changes:
+            if change.name == 'imu_timeout_s':
+                self.fusion.settings = FusionSettings(self.fusion.settings.imu_period_s,
+                                                      change.value, self.fusion.settings.buffer)
+        return SetParametersResult(successful=True)
 
-    def on_plan(self, msg: JointTrajectory) -> None:
-        plan = cv.contact_plan_from_msg(msg)
+    # ---- inputs --------------------------------------------------------------------------
+    def on_imu(self, data: bytes) -> None:
+        self.fusion.add_imu(cv.imu_from_bytes(data))
+        if self.lockstep:
+            self.process()
+
+    def on_plan(self, data: bytes) -> None:
+        plan = cv.contact_plan_from_bytes(data)
         self.plans.add(plan.t_ns, plan.step_ns, plan)
+        if self.lockstep:
+            self.process()
+
+    def on_joints(self, data: bytes) -> None:
+        state = self.codec.state_from_bytes(data)
+        if self._last is not None and state.t_ns <= self._last[0]:
+            if self.lockstep and state.t_ns == self._last[0]:
+                self.pub.publish(self._last[1])      # a lock-step resend: answer again
+            else:
+                self.count('late_joint_states')
+            return
+        if not self.lockstep:
+            self._estimate(state)
+            return
+        if all(s.t_ns != state.t_ns for s in self._joints):
+            self._joints.append(state)
+            self._joints.sort(key=lambda s: s.t_ns)
         self.process()
 
-    def _duplicate(self, t_ns: int) -> bool:
-        """A resent input of the last step: republish its estimate; older: drop."""
-        if self._last_t is None or t_ns > self._last_t:
-            return False
-        if t_ns == self._last_t and self._last_msg is not None:
-            self.pub.publish(self._last_msg)
-        return True
-
+    # ---- lock-step -----------------------------------------------------------------------
     def process(self, force: bool = False) -> None:
-        while True:
-            ready = sorted(set(self._joints) & set(self._imu))
-            if not ready:
+        """Estimate every buffered joint state whose IMU sample and plan are in (force:
+        without the plan, when its producer is gone)."""
+        while self._joints:
+            state = self._joints[0]
+            self.plans.start(state.t_ns)
+            if not self.fusion.has_imu_at_or_after(state.t_ns / cv.NS_PER_S):
                 return
-            t = ready[0]
-            self.plans.start(t)
-            if self.lockstep and not self.plans.ready(t):
+            if not self.plans.ready(state.t_ns):
                 if not force:
-                    if self._blocked_since is None:
-                        self._blocked_since = time.monotonic()
                     return
                 self.count('timeouts')
-                self.plans.skip(t)
+                self.plans.skip(state.t_ns)
             force = False
-            self._blocked_since = None
-            self._estimate(t, self._joints.pop(t), self._imu.pop(t))
-            self._joints = {s: v for s, v in self._joints.items() if s > t}
-            self._imu = {s: v for s, v in self._imu.items() if s > t}
-
-    def _estimate(self, t_ns: int, joints, imu) -> None:
-        plan = self.plans.at(t_ns)
-        contact = np.ones(4, dtype=bool)
-        if plan is not None and plan.t_ns <= t_ns < plan.t_ns + plan.horizon_ns:
-            contact = plan.at(t_ns).contact
-        else:
-            self.count('no_plan')
-        est = self.estimator.update(t_ns / cv.NS_PER_S, imu, joints.q_rad, joints.qd_radps,
-                                    contact)
-        self._last_msg = cv.odometry_msg(t_ns, est.p_world, est.quat_xyzw, est.v_world,
-                                         est.w_body, est.position_std_m, est.velocity_std_mps)
-        self._last_t = t_ns
-        self.count('estimates')
-        self.pub.publish(self._last_msg)
+            self._joints.pop(0)
+            self._estimate(state)
 
     def watchdog(self) -> None:
-        if self._blocked_since is not None and \
-                time.monotonic() - self._blocked_since > self.params['input_wait_s']:
-            self.warn_throttled('wait', 'lock-step: the contact plan did not arrive; '
-                                'estimating with the last one')
+        """A plan that cannot come (no scheduler on the graph) does not block the loop."""
+        if self._joints and not self.producer_present('contact_plan'):
+            self.warn_throttled('wait', 'no gait scheduler: estimating with all feet down')
             self.process(force=True)
+
+    # ---- the estimate --------------------------------------------------------------------
+    def _contact(self, t_ns: int) -> np.ndarray:
+        plan = self.plans.at(t_ns) if self.lockstep else self.plans.newest()
+        if plan is not None and plan.t_ns <= t_ns < plan.t_ns + plan.horizon_ns:
+            return plan.at(t_ns).contact
+        self.count('no_plan')
+        return np.ones(4, dtype=bool)
+
+    def _estimate(self, state) -> None:
+        t_ns = state.t_ns
+        estimate = self.fusion.add_joints(t_ns / cv.NS_PER_S, state.q_rad, state.qd_radps,
+                                          self._contact(t_ns))
+        if estimate is None:
+            return
+        data = cv.odometry_bytes(t_ns, estimate.p_world, estimate.quat_xyzw, estimate.v_world,
+                                 estimate.w_body, estimate.position_std_m,
+                                 estimate.velocity_std_mps, R_world_body=estimate.R_world_body)
+        self._last = (t_ns, data)
+        self.count('estimates')
+        self.pub.publish(data)
+
+    def diagnostic_values(self) -> dict:
+        return {f'fusion.{k}': v for k, v in self.fusion.counters.items()}
 
 
 def main(args=None) -> int:

@@ -17,8 +17,8 @@ from typing import Optional, Union
 import numpy as np
 import pybullet
 import pybullet_data
-from scipy.spatial.transform import Rotation
 
+from ..core import so3
 from ..core.joint_command import JointCommand, command_torque
 from ..core.leg_kinematics import (NUM_JOINTS, LegKinematics, joint_table,
                                    nominal_joint_angles)
@@ -117,11 +117,11 @@ def urdf_path(robot: RobotModel) -> Path:
 
 
 def _matrix(quat_xyzw) -> np.ndarray:
-    return np.array(pybullet.getMatrixFromQuaternion(quat_xyzw)).reshape(3, 3)
+    return so3.matrix_from_quat(quat_xyzw)
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
-    return Rotation.from_matrix(R).as_quat()
+    return so3.quat_from_matrix(R)
 
 
 class PyBulletWorld:
@@ -212,6 +212,9 @@ class PyBulletWorld:
             self._pb('changeDynamics', self._body, foot, lateralFriction=1.0, restitution=0.0)
         info = self._pb('getDynamicsInfo', self._body, -1)
         self._link_to_inertial = (info[3], info[4])  # base inertial frame in the link frame
+        # the same as arrays: inertial position in the link frame, link <- inertial rotation
+        self._inertial_in_link = np.asarray(info[3], dtype=float)
+        self._R_link_inertial = _matrix(info[4])
 
     def close(self) -> None:
         """Disconnect from PyBullet (the world is unusable afterwards)."""
@@ -274,7 +277,8 @@ class PyBulletWorld:
         self._push = _Push()
         self._tau_nm = np.zeros(NUM_JOINTS)
         self._accel_world = np.zeros(3)
-        self._v_previous = v.copy()
+        self._refresh()
+        self._v_previous = self._v_world.copy()
         self._draw_imu_noise()
 
     def reset_crouched(self, height_fraction: float = 0.5) -> None:
@@ -293,23 +297,21 @@ class PyBulletWorld:
         """Apply the command law (core.joint_command.command_torque) with the measured joint
         state, advance dt_s, and return the applied torques (12,) N m. Raises MessageError
         (before stepping) if the command gives non-finite torques."""
-        q, qd = self._joint_positions_velocities()
-        tau = command_torque(command, q, qd, self.joints.command_kp, self.joints.command_kd,
-                             self.joints.torque_limit_nm)
-        if not np.all(np.isfinite(tau)):
+        tau = command_torque(command, self._q, self._qd, self.joints.command_kp,
+                             self.joints.command_kd, self.joints.torque_limit_nm)
+        if not np.isfinite(tau).all():
             raise MessageError(f'joint command gives non-finite torques: {tau.tolist()}')
         self._pb('setJointMotorControlArray', self._body, self._joint_ids,
                  pybullet.TORQUE_CONTROL, forces=tau.tolist())
         if self._t_s < self._push.until_s - 1e-12:
-            p_body = self._body_pose()[0]
             self._pb('applyExternalForce', self._body, -1, self._push.force_world_n.tolist(),
-                     p_body.tolist(), pybullet.WORLD_FRAME)
+                     self._p_world.tolist(), pybullet.WORLD_FRAME)
         self._pb('stepSimulation')
         self._t_s += self.dt_s
         self._tau_nm = tau
-        v_now = self._body_twist()[0]
-        self._accel_world = (v_now - self._v_previous) / self.dt_s
-        self._v_previous = v_now
+        self._refresh()
+        self._accel_world = (self._v_world - self._v_previous) / self.dt_s
+        self._v_previous = self._v_world
         self._draw_imu_noise()
         return tau.copy()
 
@@ -323,23 +325,32 @@ class PyBulletWorld:
         self._push = _Push(force, self._t_s + float(duration_s))
 
     # ---- read-outs -----------------------------------------------------------------------
-    def _joint_positions_velocities(self):
+    def _refresh(self) -> None:
+        """Read the joints and the base once per step (every read-out below uses these)."""
         states = self._pb('getJointStates', self._body, self._joint_ids)
-        return (np.array([s[0] for s in states]), np.array([s[1] for s in states]))
+        self._q = np.array([state[0] for state in states])
+        self._qd = np.array([state[1] for state in states])
+        position, quat = self._pb('getBasePositionAndOrientation', self._body)
+        v_inertial, w_world = self._pb('getBaseVelocity', self._body)
+        R_inertial = _matrix(quat)
+        R = R_inertial @ self._R_link_inertial.T
+        link_position = np.asarray(position) - R @ self._inertial_in_link
+        self._inertial_position = np.asarray(position)
+        self._R = R
+        self._p_world = link_position + R @ self._com_offset_link
+        self._w_world = np.asarray(w_world)
+        self._v_world = np.asarray(v_inertial) + np.cross(self._w_world,
+                                                          self._p_world - self._inertial_position)
+
+    def _joint_positions_velocities(self):
+        return self._q.copy(), self._qd.copy()
 
     def _body_pose(self):
-        position, quat = self._pb('getBasePositionAndOrientation', self._body)
-        link_position, link_quat = pybullet.multiplyTransforms(
-            position, quat, *pybullet.invertTransform(*self._link_to_inertial))
-        R = _matrix(link_quat)
-        return np.asarray(link_position) + R @ self._com_offset_link, np.asarray(link_quat), R
+        return self._p_world.copy(), _quat(self._R), self._R.copy()
 
     def _body_twist(self):
         """(v_world of the body-frame origin, w_world)."""
-        inertial_position = np.asarray(self._pb('getBasePositionAndOrientation', self._body)[0])
-        v_inertial, w_world = (np.asarray(x) for x in self._pb('getBaseVelocity', self._body))
-        p_body = self._body_pose()[0]
-        return v_inertial + np.cross(w_world, p_body - inertial_position), w_world
+        return self._v_world.copy(), self._w_world.copy()
 
     def joint_state(self) -> JointStateReading:
         """Encoder positions/velocities and the last applied torques (noise-free)."""
@@ -349,19 +360,18 @@ class PyBulletWorld:
     def _draw_imu_noise(self) -> None:
         # One draw per step, so readings do not depend on how often imu() is called.
         noise = self.imu_noise
-        self._imu_draw = (self._rng.normal(0.0, 1.0, 3) * noise.orientation_noise_rad,
-                          self._rng.normal(0.0, 1.0, 3) * noise.gyro_noise_radps,
-                          self._rng.normal(0.0, 1.0, 3) * noise.accel_noise_mps2)
+        draw = self._rng.normal(0.0, 1.0, 9).reshape(3, 3)
+        self._imu_draw = (draw[0] * noise.orientation_noise_rad,
+                          draw[1] * noise.gyro_noise_radps, draw[2] * noise.accel_noise_mps2)
 
     def imu(self) -> ImuReading:
         """The IMU at the body-frame origin: AHRS orientation (world <- body, with noise and
         bias), gyro (body frame), accelerometer specific force R^T (a - g) (body frame; reads
         +g up at rest). The acceleration is the finite difference of the last step."""
-        R = self._body_pose()[2]
-        _v, w_world = self._body_twist()
+        R, w_world = self._R, self._w_world
         noise = self.imu_noise
         rotation_error = np.asarray(noise.orientation_bias_rad) + self._imu_draw[0]
-        R_measured = R @ Rotation.from_rotvec(rotation_error).as_matrix()
+        R_measured = R @ so3.exp(rotation_error)
         gravity_world = np.array([0.0, 0.0, -self.robot.gravity_mps2])
         specific_force = R.T @ (self._accel_world - gravity_world)
         return ImuReading(

@@ -74,7 +74,7 @@ def test_swing_targets_follow_the_swing_curve():
     feet0 = P0 + KIN.foot_positions(Q0)
     for leg in range(4):
         curve = SwingTrajectory(feet0[leg], footholds[leg] + [0, 0, 0.015],
-                                GAINS.swing_apex_height_m, 0.2).sample(0.3)
+                                x.swing_height_m, 0.2).sample(0.3)
         q_leg = command.q_des_rad[3 * leg:3 * leg + 3]
         np.testing.assert_allclose(KIN.foot_position(leg, q_leg), curve.p_world - P0,
                                    atol=1e-9)
