@@ -105,7 +105,7 @@ SIM = (
           'rate', (10.0, 10000.0)),
     Param('ground_truth_rate_hz', DOUBLE, 100.0, 'ground_truth/odom and '
           'ground_truth/foot_forces rate', (1.0, 10000.0)),
-    Param('clock_rate_hz', DOUBLE, 250.0, '/clock rate (sim time for the nodes\' timers and '
+    Param('clock_rate_hz', DOUBLE, 250.0, "/clock rate (sim time for the nodes' timers and "
           'staleness checks; their control inputs carry their own stamps)', (1.0, 10000.0)),
     Param('real_time_factor', DOUBLE, 1.0, 'realtime: sim time advances at this factor of the '
           'wall clock and never waits', (0.001, 1.0)),
@@ -203,7 +203,7 @@ LEG_CONTROLLER = (
     Param('damping_kd', DOUBLE, 0.5, 'joint damping (N m s/rad) of the safe output',
           (0.0, 20.0), read_only=False),
     Param('swing_height_m', DOUBLE, 0.0, 'swing apex above the higher end point (m); 0: the '
-          'gait preset\'s', (0.0, 0.3), read_only=False),
+          "gait preset's", (0.0, 0.3), read_only=False),
     # None: the robot description's leg_controller section gives the value at start-up
     Param('swing_kp_cartesian_npm', DOUBLES, None, 'swing foot Cartesian stiffness, body x y z '
           '(N/m); default: the robot description', read_only=False),
@@ -221,7 +221,7 @@ BRINGUP = (
     ROBOT,
     Param('backend', STRING, 'sim', 'sim: PyBullet; hardware: the CAN hardware interface',
           choices=('sim', 'hardware')),
-    Param('mode', STRING, '', 'lockstep | realtime for every node (empty: the backend\'s '
+    Param('mode', STRING, '', "lockstep | realtime for every node (empty: the backend's "
           'default, lockstep for sim, realtime for hardware)', choices=('',) + MODES),
     Param('executor', STRING, 'events', 'rclpy executor', choices=('events', 'single')),
     Param('hil', BOOL, False, 'backend hardware only: hardware-in-the-loop rehearsal, the '
