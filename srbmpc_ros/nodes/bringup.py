@@ -74,11 +74,13 @@ class Stack:
                 if hil:
                     self.plant.attach(self.backend)
             self.nodes.append(self.backend)
+            # the leg controller first: in realtime it then answers a joint_states sample
+            # before the estimator spends its time on the same sample (one executor thread)
+            self.leg_controller = make(LegControllerNode, 'leg_controller_node')
             self.estimator = make(StateEstimatorNode, 'state_estimator_node')
             self.scheduler = make(GaitSchedulerNode, 'gait_scheduler_node')
             self.mpc = make(MpcNode, 'mpc_node')
-            self.leg_controller = make(LegControllerNode, 'leg_controller_node')
-            self.nodes += [self.estimator, self.scheduler, self.mpc, self.leg_controller]
+            self.nodes += [self.leg_controller, self.estimator, self.scheduler, self.mpc]
         except Exception:
             self.destroy()
             raise
@@ -88,10 +90,11 @@ class Stack:
         return self.wiring.mode == 'realtime'
 
     def executor_groups(self):
-        """[(nodes of the main executor), (nodes of the MPC thread)]: in realtime the MPC
-        spins apart from the leg loop; in lock-step everything is one deterministic thread."""
+        """The nodes of each executor thread: in realtime one per node, as if each ran in
+        its own process (a long MPC tick or estimator update never queues another node's
+        callbacks); in lock-step everything in one deterministic thread."""
         if self.realtime:
-            return [[n for n in self.nodes if n is not self.mpc], [self.mpc]]
+            return [[node] for node in self.nodes]
         return [self.nodes]
 
     def destroy(self) -> None:
@@ -103,7 +106,7 @@ class Stack:
         self.nodes = []
 
 
-class MpcThread:
+class ExecutorThread:
     """Spins some nodes in their own executor and thread until stopped."""
 
     def __init__(self, nodes, executor_kind: str, context=None) -> None:
@@ -112,7 +115,7 @@ class MpcThread:
             self.executor.add_node(node)
         self._context = context
         self._stop = threading.Event()
-        self.thread = threading.Thread(target=self._spin, name='mpc_executor', daemon=True)
+        self.thread = threading.Thread(target=self._spin, name='executor', daemon=True)
         self.error: Optional[BaseException] = None
 
     def _spin(self) -> None:
@@ -126,7 +129,7 @@ class MpcThread:
         except BaseException as err:  # noqa: BLE001  (reported by stop())
             self.error = err
 
-    def start(self) -> 'MpcThread':
+    def start(self) -> 'ExecutorThread':
         self.thread.start()
         return self
 
@@ -141,7 +144,7 @@ class MpcThread:
 def main(args=None) -> int:
     rclpy.init(args=args)
     stack = None
-    mpc_thread = None
+    threads = []
     try:
         settings = Node('bringup')
         values = parameters.declare(settings, parameters.BRINGUP)
@@ -153,8 +156,7 @@ def main(args=None) -> int:
             print(f'bringup: cannot start: {err}', file=sys.stderr)
             return 2
         groups = stack.executor_groups()
-        if len(groups) > 1:
-            mpc_thread = MpcThread(groups[1], values['executor']).start()
+        threads = [ExecutorThread(group, values['executor']).start() for group in groups[1:]]
         spin_until_shutdown(make_executor(values['executor']), groups[0])
     except ConfigError as err:
         print(f'bringup: cannot start: {err}', file=sys.stderr)
@@ -162,8 +164,8 @@ def main(args=None) -> int:
     except KeyboardInterrupt:       # Ctrl-C while the stack was still being built
         return 0
     finally:
-        if mpc_thread is not None:
-            mpc_thread.stop()
+        for thread in threads:
+            thread.stop()
         if stack is not None:
             stack.destroy()
         if rclpy.ok():

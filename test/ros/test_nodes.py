@@ -32,7 +32,7 @@ from ros_harness import Harness  # noqa: E402
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 ROBOT = load_robot('panther')
 NAMES = joint_names()
-FAST_WAIT = [Parameter('input_wait_s', Parameter.Type.DOUBLE, 0.05)]
+REALTIME = [Parameter('mode', Parameter.Type.STRING, 'realtime')]
 NODES = {'sim_node': SimNode, 'state_estimator_node': StateEstimatorNode,
          'gait_scheduler_node': GaitSchedulerNode, 'mpc_node': MpcNode,
          'leg_controller_node': LegControllerNode}
@@ -139,7 +139,8 @@ def test_bad_messages_are_rejected_and_counted(harness):
 
 
 def test_stale_plan_makes_the_mpc_hold_a_safe_stance(harness):
-    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=FAST_WAIT))
+    """Realtime: the newest plan is 2 s older than the estimate (the scheduler stalled)."""
+    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=REALTIME))
     harness.record(JointTrajectory, 'grf')
     odom = harness.publisher(Odometry, 'state_estimate')
     joints = harness.publisher(JointState, 'joint_states')
@@ -148,6 +149,7 @@ def test_stale_plan_makes_the_mpc_hold_a_safe_stance(harness):
     plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), 0, 10_000_000, 60)))
     harness.spin_until(lambda: mpc.plans.messages, 2.0)
     joints.publish(_joints(2_000_000_000))
+    harness.spin_until(lambda: mpc._joints, 2.0)
     odom.publish(_odometry(2_000_000_000))       # plan is 2 s old: stale
     assert harness.spin_until(lambda: harness.received['grf'])
     grf = cv.grf_from_msg(harness.received['grf'][0])
@@ -174,26 +176,31 @@ def test_fresh_inputs_give_a_solved_mpc_tick(harness):
     grf = cv.grf_from_msg(harness.received['grf'][0])
     assert harness.spin_until(lambda: harness.received['mpc/status'])
     status = {kv.key: kv.value for kv in harness.received['mpc/status'][0].status[0].values}
-    assert status['status'] == '0' and float(status['solve_ms']) > 0.0
+    assert status['qp_status'] == '0' and float(status['solve_ms']) > 0.0
+    assert status['safe_stance'] == 'False' and float(status['tick_period_ms']) == 20.0
     assert int(status['plan_stamp_ns']) == t
-    assert mpc.counters['ticks'] == 1 and mpc.counters['qp_failures'] == 0
+    assert mpc.counters['ticks'] == 1 and mpc.counters['qp_solved'] == 1
+    assert mpc.counters['qp_failures'] == 0
     assert grf.t_ns == t and grf.step_ns == 20_000_000
     assert grf.forces_world[0, :, 2].sum() == pytest.approx(ROBOT.weight_n, rel=0.3)
 
 
 def test_silent_controller_makes_the_leg_controller_damp(harness):
-    legs = harness.add(LegControllerNode(context=harness.context,
-                                         parameter_overrides=FAST_WAIT))
+    """Lock-step, no estimator, scheduler or MPC on the graph: the leg controller does not
+    wait for inputs that cannot come, it damps the joints (applied by the backend)."""
+    from srbmpc_ros.core.joint_command import command_torque
+    legs = harness.add(LegControllerNode(context=harness.context))
     harness.record(JointState, 'joint_commands')
     joints = harness.publisher(JointState, 'joint_states')
     assert harness.wait_matched()
     qd = np.linspace(-1.0, 1.0, 12)
     joints.publish(_joints(5_000_000, qd))       # no estimate, plan or GRFs ever arrive
     assert harness.spin_until(lambda: harness.received['joint_commands'])
-    msg = harness.received['joint_commands'][0]
-    assert cv.stamp_ns(msg.header.stamp) == 5_000_000
-    np.testing.assert_allclose(msg.effort, -0.5 * qd)
-    assert len(msg.position) == 0 and len(msg.velocity) == 0
+    t_ns, command = cv.joint_command_from_msg(harness.received['joint_commands'][0], NAMES)
+    assert t_ns == 5_000_000
+    q = nominal_joint_angles(ROBOT)
+    tau = command_torque(command, q, qd, np.full(12, 50.0), np.full(12, 5.0), np.full(12, 99.0))
+    np.testing.assert_allclose(tau, -0.5 * qd)      # the command's own gains: damping only
     assert legs.counters['damping'] == 1 and legs.counters['timeouts'] == 1
 
 
@@ -226,9 +233,11 @@ def test_lockstep_command_stamp_answers_the_joint_state_stamp(harness):
     harness.spin_until(lambda: False, 0.2)
     assert sim.t_ns == 0
     commands.publish(cv.joint_command_msg(0, NAMES, np.zeros(12)))
-    assert harness.spin_until(lambda: sim.t_ns == 1_000_000)
-    commands.publish(cv.joint_command_msg(1_000_000, NAMES, np.zeros(12)))
+    # one joint_states period (500 Hz: 2 physics steps, the command law at each)
     assert harness.spin_until(lambda: sim.t_ns == 2_000_000)
+    assert sim.counters['steps'] == 2
+    commands.publish(cv.joint_command_msg(2_000_000, NAMES, np.zeros(12)))
+    assert harness.spin_until(lambda: sim.t_ns == 4_000_000)
     assert sim.counters['timeouts'] == 0
 
 
@@ -245,7 +254,8 @@ def test_gait_switch_is_carried_by_the_plan(harness):
                                                    'moonwalk')])[0].successful
     assert scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING,
                                                'bound')])[0].successful
-    odom.publish(_odometry(10_000_000))
+    odom.publish(_odometry(10_000_000))      # before the next plan is due: no plan
+    odom.publish(_odometry(20_000_000))      # plan_step_s 0.02: the next plan
     assert harness.spin_until(lambda: len(harness.received['contact_plan']) == 2
                               and len(harness.received['footholds']) == 2)
     plan = cv.contact_plan_from_msg(harness.received['contact_plan'][1])
@@ -265,8 +275,7 @@ def test_parameter_table_rows_are_well_formed():
 
 def test_stale_estimate_in_realtime_mode_gives_a_safe_stance(harness):
     from rosgraph_msgs.msg import Clock
-    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=[
-        Parameter('lockstep', Parameter.Type.BOOL, False)]))
+    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=REALTIME))
     harness.record(JointTrajectory, 'grf')
     odom = harness.publisher(Odometry, 'state_estimate')
     joints = harness.publisher(JointState, 'joint_states')
