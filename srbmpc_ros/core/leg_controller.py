@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import ConfigError
+from . import so3
 from .joint_command import JointCommand
 from .leg_kinematics import JOINTS_PER_LEG, NUM_JOINTS, LegKinematics
 from .legs import NUM_LEGS
@@ -153,17 +154,18 @@ class LegController:
                 [0.0, 0.0, self.foot_radius_m]
             p_d, v_d, _ = swing_samples(self._lift_off[legs], target, x.swing_height_m,
                                         np.maximum(np.asarray(x.swing_duration_s)[legs], 1e-3),
-                                        np.clip(np.asarray(x.swing_progress)[legs], 0.0, 1.0))
+                                        np.asarray(x.swing_progress)[legs])
             r_d = (p_d - p) @ R
+            # v_rd = R^T (v_d - v) - w x r_d  (rows: r_d @ hat(w)^T = w x r_d)
             v_rd = (v_d - np.asarray(x.v_world, dtype=float)) @ R - \
-                np.cross(np.asarray(x.w_body, dtype=float), r_d)
+                r_d @ so3.hat(np.asarray(x.w_body, dtype=float)).T
             J_s = J[legs]
             v_foot = np.einsum('lij,lj->li', J_s, qd[legs])
             force = self._kp * (r_d - feet[legs]) + self._kd * (v_rd - v_foot)
             effort[legs] = np.einsum('lij,li->lj', J_s, force)
             q_des[legs] = self.kinematics.ik(r_d, legs)[0]
             # the curve's joint velocity: the Jacobian at the target, not at the measurement
-            qd_des[legs] = _solve_or_zero(self.kinematics.jacobians(q_des)[legs], v_rd)
+            qd_des[legs] = so3.solve3(self.kinematics.jacobians(q_des)[legs], v_rd)
             kp[legs] = g.swing_joint_kp
             kd[legs] = g.swing_joint_kd
         bad = ~np.isfinite(np.concatenate([effort, q_des, qd_des], axis=1)).all(axis=1)
@@ -174,15 +176,3 @@ class LegController:
         effort = np.clip(effort.reshape(-1), -self.torque_limit_nm, self.torque_limit_nm)
         return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
                                       kp.reshape(-1), kd.reshape(-1)), bad)
-
-
-def _solve_or_zero(J: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """J^-1 v per leg (k, 3, 3) x (k, 3); a singular leg (stretched knee) gets 0."""
-    try:
-        return np.linalg.solve(J, v[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        out = np.zeros_like(v)
-        for i in range(J.shape[0]):
-            if abs(np.linalg.det(J[i])) > 1e-9:
-                out[i] = np.linalg.solve(J[i], v[i])
-        return out

@@ -171,3 +171,21 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     q = np.array(q)
     q /= np.linalg.norm(q)
     return -q if q[3] < 0.0 else q
+
+
+def solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a batch of 3x3 systems, A (k, 3, 3), b (k, 3), by Cramer's rule in
+    plain floats (numpy's batched solve costs ~15 us for two systems). A singular system
+    (|det| < 1e-12) gives x = 0."""
+    out = []
+    for ((a, b_, c), (d, e, f), (g, h, i)), (p, q, r) in zip(
+            np.asarray(A, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()):
+        co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
+        det = a * co0 + b_ * co1 + c * co2
+        if abs(det) < 1e-12:
+            out += (0.0, 0.0, 0.0)
+            continue
+        out += ((p * co0 + q * (c * h - b_ * i) + r * (b_ * f - c * e)) / det,
+                (p * co1 + q * (a * i - c * g) + r * (c * d - a * f)) / det,
+                (p * co2 + q * (b_ * g - a * h) + r * (a * e - b_ * d)) / det)
+    return np.array(out).reshape(-1, 3)

@@ -55,7 +55,7 @@ def _measurement_rows() -> tuple:
 
 _H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
 _DIAGONAL = np.arange(STATE_DIM)
-_EYE3 = np.eye(3)
+_DIAG3 = np.arange(3)
 
 
 def _contact_trust(contact) -> np.ndarray:
@@ -346,11 +346,12 @@ class StateEstimator:
         left out. The gate cannot lock the filter out: while no leg passes, the velocity
         covariance grows with the process noise and widens it."""
         s = self.settings
-        candidates = np.flatnonzero(trust > 0.0)
-        if candidates.size == 0:
-            return candidates
+        candidates = [i for i, c in enumerate(trust.tolist()) if c > 0.0]
+        if not candidates:
+            return np.zeros(0, dtype=int)
         d = velocities[candidates] - self._x[_V]                              # (k, 3)
-        S = self._P[_V, _V] + _EYE3[None] * \
-            (s.foot_velocity_std_mps ** 2 / trust[candidates])[:, None, None]
-        distance = np.einsum('ki,ki->k', d, np.linalg.solve(S, d[..., None])[..., 0])
-        return candidates[distance <= s.velocity_gate_chi2]
+        P_vv = self._P[_V, _V]
+        S = np.repeat(P_vv[None], len(candidates), axis=0)
+        S[:, _DIAG3, _DIAG3] += (s.foot_velocity_std_mps ** 2 / trust[candidates])[:, None]
+        distance = np.einsum('ki,ki->k', d, so3.solve3(S, d))
+        return np.array(candidates)[distance <= s.velocity_gate_chi2]

@@ -16,9 +16,9 @@ import numpy as np
 from ..errors import ConfigError
 
 
-def _quintic(u):
-    """s(u), ds/du, d2s/du2 of the quintic blend, u clamped to [0, 1] (arrays work)."""
-    u = np.clip(u, 0.0, 1.0)
+def _quintic(u: float):
+    """s(u), ds/du, d2s/du2 of the quintic blend, u clamped to [0, 1]."""
+    u = min(max(u, 0.0), 1.0)
     return (u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2),
             30.0 * u ** 2 * (1.0 - u) ** 2,
             60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
@@ -28,28 +28,35 @@ def swing_samples(lift_off: np.ndarray, foothold: np.ndarray, apex_height_m,
                   duration_s: np.ndarray, phase: np.ndarray):
     """The curve of the module docstring for k swings at once: lift_off, foothold (k, 3) m,
     apex_height_m scalar or (k,), duration_s (k,) > 0, phase (k,). Returns positions,
-    velocities and accelerations, (k, 3) each; outside [0, 1] the foot rests at the end."""
-    lift_off = np.asarray(lift_off, dtype=float)
-    foothold = np.asarray(foothold, dtype=float)
-    phase = np.asarray(phase, dtype=float)
-    T = np.asarray(duration_s, dtype=float)
-    s, ds, dds = _quintic(phase)
-    delta = foothold - lift_off
-    p = lift_off + delta * s[:, None]
-    v = delta * (ds / T)[:, None]
-    a = delta * (dds / T ** 2)[:, None]
-    apex = np.maximum(lift_off[:, 2], foothold[:, 2]) + apex_height_m
-    rising = phase < 0.5
-    z_from = np.where(rising, lift_off[:, 2], apex)
-    z_to = np.where(rising, apex, foothold[:, 2])
-    s_z, ds_z, dds_z = _quintic(np.where(rising, 2.0 * phase, 2.0 * phase - 1.0))
-    p[:, 2] = z_from + (z_to - z_from) * s_z
-    v[:, 2] = (z_to - z_from) * ds_z * 2.0 / T
-    a[:, 2] = (z_to - z_from) * dds_z * 4.0 / T ** 2
-    resting = (phase < 0.0) | (phase > 1.0)
-    v[resting] = 0.0
-    a[resting] = 0.0
-    return p, v, a
+    velocities and accelerations, (k, 3) each; outside [0, 1] the foot rests at the end.
+    (Plain floats per swing: k is at most 4, where numpy's per-call cost dominates.)"""
+    lift = np.asarray(lift_off, dtype=float).reshape(-1, 3).tolist()
+    land = np.asarray(foothold, dtype=float).reshape(-1, 3).tolist()
+    k = len(lift)
+
+    def per_swing(values):
+        values = np.asarray(values, dtype=float)
+        return [float(values)] * k if values.ndim == 0 else values.reshape(k).tolist()
+
+    apex, durations, phases = per_swing(apex_height_m), per_swing(duration_s), per_swing(phase)
+    p, v, a = [], [], []
+    for (x0, y0, z0), (x1, y1, z1), h, T, u in zip(lift, land, apex, durations, phases):
+        s, ds, dds = _quintic(u)
+        top = max(z0, z1) + h
+        if u < 0.5:
+            z_from, z_to, uz = z0, top, 2.0 * u
+        else:
+            z_from, z_to, uz = top, z1, 2.0 * u - 1.0
+        s_z, ds_z, dds_z = _quintic(uz)
+        dz = z_to - z_from
+        p += (x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, z_from + dz * s_z)
+        if 0.0 <= u <= 1.0:
+            v += ((x1 - x0) * ds / T, (y1 - y0) * ds / T, dz * ds_z * 2.0 / T)
+            a += ((x1 - x0) * dds / T ** 2, (y1 - y0) * dds / T ** 2, dz * dds_z * 4.0 / T ** 2)
+        else:             # clamped: the foot rests at the end point
+            v += (0.0, 0.0, 0.0)
+            a += (0.0, 0.0, 0.0)
+    return (np.array(p).reshape(k, 3), np.array(v).reshape(k, 3), np.array(a).reshape(k, 3))
 
 
 @dataclass(frozen=True)

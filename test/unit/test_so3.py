@@ -94,3 +94,13 @@ def test_quaternion_conversions_agree_with_scipy_everywhere_including_near_pi():
         reference = -reference if reference[3] < 0 else reference
         if reference[3] > 1e-6:          # at w = 0, q and -q are both valid
             np.testing.assert_allclose(q, reference, atol=1e-9)
+
+
+def test_solve3_matches_numpy_and_returns_zero_when_singular():
+    rng = np.random.default_rng(2)
+    A = rng.normal(size=(20, 3, 3))
+    b = rng.normal(size=(20, 3))
+    np.testing.assert_allclose(so3.solve3(A, b), np.linalg.solve(A, b[..., None])[..., 0],
+                               rtol=1e-9, atol=1e-12)
+    singular = np.array([[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 1.0]]])
+    np.testing.assert_array_equal(so3.solve3(singular, np.ones((1, 3))), np.zeros((1, 3)))
