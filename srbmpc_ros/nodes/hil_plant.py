@@ -46,7 +46,7 @@ from .node_base import CLOCK_QOS, RELIABLE, StackNode
 
 P = parameters.Param
 #: sim_node's rows that mean the same here, plus the plant's own.
-_SIM_ROWS = ('robot', 'physics_dt_s', 'ground_truth_period_steps', 'slope_rad', 'friction',
+_SIM_ROWS = ('robot', 'physics_dt_s', 'ground_truth_rate_hz', 'slope_rad', 'friction',
              'start', 'crouch_height_fraction', 'seed', 'imu_orientation_noise_deg',
              'imu_gyro_noise_radps', 'imu_accel_noise_mps2', 'imu_orientation_bias_deg',
              'imu_gyro_bias_radps', 'imu_accel_bias_mps2', 'lockstep_timeout_s',
@@ -89,6 +89,8 @@ class HilPlantNode(StackNode):
             self.world.reset_crouched(p['crouch_height_fraction'])
         self.names = list(self.world.joints.names)
         self.dt_ns = cv.seconds_to_ns(p['physics_dt_s'])
+        self.truth_steps = max(1, int(round(1.0 / (p['ground_truth_rate_hz']
+                                                   * p['physics_dt_s']))))
         self.step_index = 0
         # The drives' view of the joints: written by this thread between cycles only, read
         # and written by the emulator threads while a cycle is in flight.
@@ -253,7 +255,7 @@ class HilPlantNode(StackNode):
         for _ in range(self.steps_per_cycle):
             self.world.step(command)
             self.step_index += 1
-            if self.step_index % self.params['ground_truth_period_steps'] == 0:
+            if self.step_index % self.truth_steps == 0:
                 self.publish_truth()
         self.counters['steps'] = self.step_index
         self._cache_joints()

@@ -77,7 +77,7 @@ def test_hil_needs_the_hardware_backend():
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        with pytest.raises(ConfigError, match='hil needs backend'):
+        with pytest.raises(ConfigError, match='hil .* needs backend'):
             Stack('sim', context=context, hil=True)
     finally:
         rclpy.shutdown(context=context)
