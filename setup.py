@@ -36,6 +36,9 @@ CONSOLE_SCRIPTS = [
     'srbmpc_bench_stack = srbmpc_ros.tools.bench_stack:main',
     'srbmpc_stack_demo = srbmpc_ros.tools.stack_demo:main',
     'srbmpc_hil_demo = srbmpc_ros.tools.hil_demo:main',
+    'srbmpc_record = srbmpc_ros.tools.record:main',
+    'srbmpc_echo = srbmpc_ros.tools.echo:main',
+    'srbmpc_plot = srbmpc_ros.tools.plot:main',
 ]
 
 setup(
@@ -59,6 +62,7 @@ setup(
         'python-can>=4.3',
         'pyyaml>=6',
         'matplotlib>=3.7',
+        'rosbags>=0.10',    # srbmpc_record / srbmpc_plot: rosbag2 bags (MCAP); tools only
     ],
     extras_require={
         # ROS 2 Jazzy from PyPI wheels, for machines without a ROS install. On a ROS install
