@@ -16,7 +16,6 @@ import yaml
 from rosbags.rosbag2 import Reader
 from scipy.spatial.transform import Rotation
 
-from ..core.legs import LEGS
 from ..errors import ConfigError
 from . import bag_types
 from .run_data import (DEFAULT_MU, BodyTrack, ContactTrack, ForceTrack, RunData, SolveTrack,

@@ -252,8 +252,9 @@ def mpc_solve_time(data: RunData, notes: List[str]):
                 f'max {solve.max():.2f} ms')
     if period_ms is not None:
         if off_scale:
-            ax.annotate(f'tick period {period_ms:g} ms\n(off scale, {period_ms / solve.max():.0f}x '
-                        f'the slowest solve) →', xy=(1.0, 0.9), xycoords='axes fraction',
+            ratio = period_ms / solve.max()
+            ax.annotate(f'tick period {period_ms:g} ms\n(off scale, {ratio:.0f}x the slowest '
+                        f'solve) →', xy=(1.0, 0.9), xycoords='axes fraction',
                         ha='right', va='top', color='tab:red', fontsize=8)
         else:
             ax.axvline(period_ms, color='tab:red', ls='--',
