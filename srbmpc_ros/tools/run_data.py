@@ -106,6 +106,14 @@ def friction_margin(forces_world: np.ndarray, mu: float, normal: np.ndarray) -> 
     return mu * f_n - np.linalg.norm(f_t, axis=-1)
 
 
+def pyramid_margin(forces_world: np.ndarray, mu: float, normal: np.ndarray) -> np.ndarray:
+    """(..., 4) min over the MPC's friction-pyramid rows (core.qp_problem.contact_rows) of
+    mu f_n - |f . t_i| (N): >= 0 where the QP's constraint holds."""
+    from ..core.qp_problem import contact_rows
+    rows = contact_rows(np.tile(np.asarray(normal, float), (4, 1)), mu)[:, :4]   # (4, 4, 3)
+    return -np.max(np.einsum('lrc,...lc->...lr', rows, forces_world), axis=-1)
+
+
 def nearest(t_from: np.ndarray, t_to: np.ndarray, tolerance_s: float) -> np.ndarray:
     """For each time of t_to, the index of the nearest time in the sorted t_from (-1 where
     none is within tolerance_s)."""

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 from ..core import so3  # noqa: E402
 from ..core.legs import LEGS  # noqa: E402
-from .run_data import RunData, friction_margin, nearest  # noqa: E402
+from .run_data import RunData, friction_margin, nearest, pyramid_margin  # noqa: E402
 
 AXES = ('x', 'y', 'z')
 COLORS = ('tab:blue', 'tab:orange', 'tab:green')
@@ -121,6 +121,7 @@ def grf(data: RunData, notes: List[str]):
     forces = data.grf.forces_world
     t = data.grf.t_s
     margin = friction_margin(forces, data.mu, data.ground_normal)
+    pyramid = pyramid_margin(forces, data.mu, data.ground_normal)
     loaded = np.linalg.norm(forces, axis=2) > 1e-9
     fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True, constrained_layout=True,
                              gridspec_kw={'width_ratios': [2, 1]})
@@ -139,6 +140,8 @@ def grf(data: RunData, notes: List[str]):
         ax = axes[leg_index, 1]
         shown = np.where(loaded[:, leg_index], margin[:, leg_index], np.nan)
         ax.step(t, shown, where='post', color='tab:purple', label='mu f_n - |f_t|')
+        ax.step(t, np.where(loaded[:, leg_index], pyramid[:, leg_index], np.nan), where='post',
+                color='0.5', lw=0.7, label='pyramid (QP)')
         ax.axhline(0.0, color='tab:red', lw=0.8, ls='--', label='cone boundary')
         if np.isfinite(shown).any():
             ax.set_title(f'min margin {np.nanmin(shown):.1f} N', fontsize=8)
@@ -148,9 +151,9 @@ def grf(data: RunData, notes: List[str]):
     axes[-1, 0].set_xlabel('time (s)')
     axes[-1, 1].set_xlabel('time (s)')
     fig.suptitle(f'{data.label}: ground reaction forces (world axes) and friction-cone '
-                 f'margin, mu = {data.mu:g} ({data.mu_source})\nmargin of the circular cone; '
-                 f'the MPC enforces the pyramid |f_t1|, |f_t2| <= mu f_n, which allows '
-                 f'|f_t| up to 1.41 mu f_n', fontsize=10)
+                 f'margin, mu = {data.mu:g} ({data.mu_source})\nmargin of the circular cone '
+                 f'(purple) and of the pyramid |f_t1|, |f_t2| <= mu f_n the MPC enforces '
+                 f'(grey), which allows |f_t| up to 1.41 mu f_n', fontsize=10)
     if data.measured_forces is None:
         notes.append(f"grf.png without measured foot forces: {_why(data, 'measured_forces')}")
     return fig

@@ -89,3 +89,13 @@ def test_log_map_error_is_the_body_rotation_between_reference_and_state():
     e = rng.normal(scale=0.2, size=(5, 3))
     R = np.array([a @ so3.exp(x) for a, x in zip(R_ref, e)])
     assert np.allclose(_log_errors_deg(R_ref, R), np.degrees(e), atol=1e-9)
+
+
+def test_pyramid_margin_is_the_qp_constraint():
+    from srbmpc_ros.tools.run_data import pyramid_margin
+    forces = np.array([[[30.0, 40.0, 100.0], [50.0, 50.0, 100.0], [-60.0, 0.0, 100.0],
+                        [0.0, 0.0, 0.0]]])
+    # min(mu f_n - |f_x|, mu f_n - |f_y|) with mu 0.5: 10, 0, -10, 0; the circular margin
+    # of the second force is 50 - 70.7 < 0 although the QP's pyramid holds
+    assert np.allclose(pyramid_margin(forces, 0.5, ground_normal(0.0)), [[10, 0, -10, 0]])
+    assert friction_margin(forces, 0.5, ground_normal(0.0))[0, 1] < -20.0
