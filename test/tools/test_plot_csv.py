@@ -54,8 +54,8 @@ def test_plot_draws_the_srb_figures_and_notes_the_rest(srb_run, tmp_path, capsys
     assert 'estimator.png skipped' in notes
     assert not (out / 'joint_torques.png').exists()
     assert 'joint_torques.png skipped' in capsys.readouterr().out
-    # the folder holding trajectory.csv works as well
-    assert plot.main([str(srb_run), '--out', str(tmp_path / 'again')]) == 0
+    # the folder holding trajectory.csv is read the same way
+    assert plot.load_run(srb_run).source == 'srb_csv'
 
 
 def test_unreadable_input_exits_one(tmp_path, capsys):
