@@ -145,11 +145,6 @@ def load_bag(path) -> RunData:
                                           np.array([r[1] for r in rows[topic]])))
         else:
             data.missing[key] = absent(topic)
-    if data.measured_forces is not None:
-        normal_force = data.measured_forces.forces_world @ np.array([0.0, 0.0, 1.0])
-        data.measured_contact = ContactTrack(data.measured_forces.t_s, normal_force > 0.0)
-    else:
-        data.missing['measured_contact'] = absent('/ground_truth/foot_forces')
     if rows['/contact_plan']:
         plan = sorted(rows['/contact_plan'], key=lambda r: r[0])
         data.plan_contact = ContactTrack(np.array([r[0] for r in plan]),
@@ -163,6 +158,11 @@ def load_bag(path) -> RunData:
     _limits(data, robot, folder)
     _solve(data, rows['/mpc/status'], absent('/mpc/status'))
     _parameters(data, params, folder)
+    if data.measured_forces is not None:      # in contact: a normal force > 0
+        normal_force = data.measured_forces.forces_world @ data.ground_normal
+        data.measured_contact = ContactTrack(data.measured_forces.t_s, normal_force > 0.0)
+    else:
+        data.missing['measured_contact'] = absent('/ground_truth/foot_forces')
     return data
 
 

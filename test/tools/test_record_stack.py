@@ -67,6 +67,11 @@ def recorded(tmp_path_factory):
             executor.spin_once(timeout_sec=0.01)
         published = {name for name, _types in probe.get_topic_names_and_types()
                      if probe.count_publishers(name) > 0}
+        # a live parameter change (sim paused) reaches the snapshot through /parameter_events
+        stack.scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING, 'bound')])
+        deadline = time.monotonic() + 10.0
+        while not full._snapshot.changes and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
         assert full.settle(executor, 5.0) and subset.settle(executor, 5.0)
         summaries = full.stop(), subset.stop()
     finally:
@@ -78,6 +83,13 @@ def recorded(tmp_path_factory):
         rclpy.shutdown(context=context)
     return {'root': root, 'bag': root / 'bag', 'subset': root / 'subset',
             'published': published, 'summaries': summaries}
+
+
+def mpc_valueless_names():
+    """mpc_node parameters declared without a value (typed empty arrays)."""
+    from srbmpc_ros.nodes import parameters
+    return sorted(p.name for p in parameters.MPC
+                  if p.type == parameters.DOUBLES and not p.default)
 
 
 def _read(bag):
@@ -153,6 +165,15 @@ def test_parameters_robot_and_version_beside_the_bag(recorded):
                                                                version['git_commit'])
     recording = yaml.safe_load((bag / 'recording.yaml').read_text())
     assert '/mpc/reference' in recording['not_published']
+    # the gait switched after the run: parameters.yaml holds the value at the end, and the
+    # change is listed with its node
+    assert params['/gait_scheduler_node']['ros__parameters']['gait'] == 'bound'
+    assert {'node': '/gait_scheduler_node', 'name': 'gait', 'value': 'bound'}.items() <= \
+        recording['parameter_changes'][0].items()
+    # they are left out of parameters.yaml (no value to store) and listed
+    valueless = mpc_valueless_names()
+    assert sorted(recording['parameters_uninitialized'].get('/mpc_node', [])) == valueless
+    assert not set(valueless) & set(mpc)
     assert recorded['summaries'][0].parameters_missing == []
 
 
