@@ -75,7 +75,9 @@ def body_pose(data: RunData, notes: List[str]):
         raise Skip(f"{_why(data, 'truth')}; {_why(data, 'estimate')}")
     which = 'ground truth' if data.truth is not None else 'state estimate'
     ref = data.reference
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True, constrained_layout=True)
+    rows = 3 if ref is not None else 2          # no e_R panel without a reference
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.8 * rows + 0.5), sharex=True,
+                             constrained_layout=True)
     rpy = _rpy_deg(body.R_world_body)
     for i, axis in enumerate(AXES):
         axes[0].plot(body.t_s, body.p_world[:, i], color=COLORS[i], label=f'{axis} ({which})')
@@ -100,19 +102,19 @@ def body_pose(data: RunData, notes: List[str]):
             axes[2].legend(fontsize=8, ncol=4, loc='upper right')
     else:
         why = _why(data, 'reference')
-        axes[2].text(0.5, 0.5, f'orientation error not available: {why}', ha='center',
-                     va='center', transform=axes[2].transAxes, color='tab:red')
-        _stamp(fig, f'reference not shown: {why}')
+        _stamp(fig, f'reference and orientation error e_R not shown: {why}')
         notes.append(f'body_pose.png drawn without the reference: {why}')
     axes[0].set_ylabel('position in odom (m)')
     axes[1].set_ylabel('roll, pitch, yaw (deg)')
-    axes[2].set_ylabel('e_R = log(R_d^T R) (deg)')
-    axes[2].set_xlabel('time (s)')
+    if ref is not None:
+        axes[2].set_ylabel('e_R = log(R_d^T R) (deg)')
+    axes[-1].set_xlabel('time (s)')
     for ax in axes[:2]:
         ax.legend(fontsize=7, ncol=3, loc='upper left')
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f'{data.label}: body pose against the reference')
+    fig.suptitle(f'{data.label}: body pose against the reference' if ref is not None else
+                 f'{data.label}: body pose (no reference recorded)')
     return fig
 
 
