@@ -115,12 +115,11 @@ def test_reference_and_measured_contact_reach_the_run_data(bag):
 
 
 def test_figures_with_reference_and_measured_contact_have_no_notes(bag, tmp_path):
-    figures = [f for f in run_plots.FIGURES if f[0] not in ('grf.png',)]   # grf: slow, seen
-    report = run_plots.write_figures(load_bag(bag), tmp_path / 'plots', figures)
-    assert [p.name for p in report.written] == ['body_pose.png', 'contacts.png']
+    report = run_plots.write_figures(load_bag(bag), tmp_path / 'plots')
+    assert [p.name for p in report.written] == ['body_pose.png', 'grf.png', 'contacts.png']
     for path in report.written:
         assert path.stat().st_size > 15_000
-    assert not any(note.startswith(('body_pose', 'contacts')) for note in report.notes)
+    assert not any(note.startswith(('body_pose', 'grf', 'contacts')) for note in report.notes)
     # what this bag lacks is named
     assert report.notes == ['joint_torques.png skipped: /joint_states not in the bag',
                             'mpc_solve_time.png skipped: /mpc/status not in the bag',
