@@ -24,10 +24,23 @@ pytestmark = [pytest.mark.ros, pytest.mark.filterwarnings('ignore::DeprecationWa
 SIM_S = 1.0
 WALL_LIMIT_S = 240.0
 SUBSET = ['/joint_states', '/contact_plan']
-# Expected rates of the published stack topics (Hz of simulated time, README topic table).
-RATES_HZ = {'/joint_states': 1000, '/imu/data': 1000, '/joint_commands': 1000,
-            '/state_estimate': 1000, '/clock': 1000, '/contact_plan': 100, '/footholds': 100,
-            '/ground_truth/odom': 100, '/grf': 50, '/mpc/status': 50}
+
+def _default(table, name):
+    from srbmpc_ros.nodes import parameters
+    return next(p.default for p in getattr(parameters, table) if p.name == name)
+
+
+# Expected rates of the published stack topics (Hz of simulated time) from the declared
+# defaults (docs/parameters.md): sensors, ground truth, /clock, the plan and the MPC step.
+SENSOR_HZ = _default('SIM', 'joint_state_rate_hz')
+PLAN_HZ = 1.0 / _default('SCHEDULER', 'plan_step_s')
+MPC_HZ = 1.0 / _default('MPC', 'dt_s')
+RATES_HZ = {'/joint_states': SENSOR_HZ, '/imu/data': _default('SIM', 'imu_rate_hz'),
+            '/joint_commands': SENSOR_HZ, '/state_estimate': SENSOR_HZ,
+            '/clock': _default('SIM', 'clock_rate_hz'), '/contact_plan': PLAN_HZ,
+            '/footholds': PLAN_HZ, '/ground_truth/odom': _default('SIM', 'ground_truth_rate_hz'),
+            '/ground_truth/foot_forces': _default('SIM', 'ground_truth_rate_hz'),
+            '/grf': MPC_HZ, '/mpc/status': MPC_HZ, '/mpc/reference': MPC_HZ}
 
 
 @pytest.fixture(scope='module')
@@ -104,8 +117,8 @@ def test_bag_holds_every_published_stack_topic_with_plausible_counts(recorded):
     counts, types = _read(recorded['bag'])
     contract = {topics.fully_qualified(t.name): t.type for t in topics.TOPICS}
     published = contract.keys() & recorded['published']
-    # Everything the stack publishes today (at least the ten topics of RATES_HZ) is in the
-    # bag under its fully qualified name, with the contract's type.
+    # Everything the stack publishes (at least the topics of RATES_HZ) is in the bag under
+    # its fully qualified name, with the contract's type.
     assert set(RATES_HZ) <= published
     for name in published:
         assert counts.get(name, 0) > 0, f'{name} is published but not recorded'
@@ -164,7 +177,8 @@ def test_parameters_robot_and_version_beside_the_bag(recorded):
     assert version['git_commit'] == 'unknown' or re.fullmatch('[0-9a-f]{40}',
                                                                version['git_commit'])
     recording = yaml.safe_load((bag / 'recording.yaml').read_text())
-    assert '/mpc/reference' in recording['not_published']
+    contract = {topics.fully_qualified(t.name) for t in topics.TOPICS}
+    assert set(recording['not_published']) == contract - recorded['published']
     # the gait switched after the run: parameters.yaml holds the value at the end, and the
     # change is listed with its node
     assert params['/gait_scheduler_node']['ros__parameters']['gait'] == 'bound'
@@ -196,10 +210,9 @@ def test_plot_draws_every_figure_from_the_stack_bag(recorded, tmp_path, capsys):
     for name in ('body_pose.png', 'grf.png', 'contacts.png', 'joint_torques.png',
                  'mpc_solve_time.png', 'estimator.png'):
         assert _is_png(out / name), name
-    notes = (out / 'notes.txt').read_text()
-    # inputs the nodes do not publish yet are named, on stdout and in notes.txt
-    assert '/mpc/reference' in notes and '/ground_truth/foot_forces' in notes
-    assert '/mpc/reference' in capsys.readouterr().out
+    # every input of the figures is in a stack bag: nothing is noted as missing
+    notes = (out / 'notes.txt').read_text() if (out / 'notes.txt').exists() else ''
+    assert '/mpc/reference' not in notes and '/ground_truth/foot_forces' not in notes
 
 
 def test_plot_reads_the_mcap_file_too(recorded, tmp_path):
