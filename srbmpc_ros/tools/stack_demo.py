@@ -7,7 +7,9 @@ rclpy topics (nodes.bringup); the sim publishes /clock and waits for each answer
 `run_stack(Scenario)` is the harness the closed-loop tests and the benchmark use: the
 Stack plus a probe node that publishes cmd_vel / gait switches / pushes at sim times (the
 sim paused at each, so they land on the same step every run) and records
-ground_truth/odom and state_estimate.
+ground_truth/odom and state_estimate. With `mode='realtime'` the same scenario runs with
+the sim paced by the wall clock at `real_time_factor` and every node in its own executor
+thread (bringup's realtime layout); only the pauses at the scheduled events stop it.
 """
 import argparse
 import os
@@ -46,6 +48,9 @@ class Scenario:
     executor: str = 'events'
     sim_overrides: List[Parameter] = field(default_factory=list)
     latency: bool = False           # record imu/data -> joint_commands arrival times
+    mode: str = 'lockstep'
+    real_time_factor: float = 1.0   # realtime only
+    overrides: dict = field(default_factory=dict)    # {node name: [Parameter, ...]}
 
 
 @dataclass
@@ -62,6 +67,7 @@ class Record:
     wall_s: float
     counters: dict
     latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    loop: dict = field(default_factory=dict)     # sim_node's LoopStats summary
 
 
 class Probe(Node):
@@ -76,8 +82,10 @@ class Probe(Node):
         self.cmd = self.create_publisher(Twist, 'cmd_vel', RELIABLE)
         self.push = self.create_publisher(WrenchStamped, 'sim/push', RELIABLE)
         self.truth, self.estimates = {}, {}
-        self.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, RELIABLE)
-        self.create_subscription(Odometry, 'state_estimate', self._on_estimate, RELIABLE)
+        self.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, RELIABLE,
+                                 raw=True)
+        self.create_subscription(Odometry, 'state_estimate', self._on_estimate, RELIABLE,
+                                 raw=True)
 
     def _on_imu(self, msg):
         self.imu_wall.setdefault(cv.stamp_ns(msg.header.stamp), time.monotonic())
@@ -90,14 +98,15 @@ class Probe(Node):
         common = sorted(set(self.imu_wall) & set(self.command_wall))
         return np.array([(self.command_wall[s] - self.imu_wall[s]) * 1e3 for s in common])
 
-    def _on_truth(self, msg):
-        s = cv.odometry_from_msg(msg)
+    def _on_truth(self, data):
+        s = cv.odometry_from_bytes(data)
         self.truth[s.t_ns] = s
 
-    def _on_estimate(self, msg):
-        s = cv.odometry_from_msg(msg)
-        if s.t_ns % 10_000_000 == 0:
-            self.estimates[s.t_ns] = s
+    def _on_estimate(self, data):
+        t_ns = cv.stamp_of(data)
+        # near the ground truth's stamps only (multiples of 10 ms; realtime stamps jitter)
+        if abs((t_ns + 5_000_000) % 10_000_000 - 5_000_000) <= 1_000_000:
+            self.estimates[t_ns] = cv.odometry_from_bytes(data)
 
 
 def rpy_of(R: np.ndarray) -> np.ndarray:
@@ -107,21 +116,33 @@ def rpy_of(R: np.ndarray) -> np.ndarray:
 
 def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
     """Run the scenario through real rclpy topics (own context) and return the record."""
+    from ..nodes.bringup import ExecutorThread
     context = rclpy.Context()
     rclpy.init(context=context)
     stack = None
+    threads = []
     try:
-        sim = [Parameter('stop_after_s', Parameter.Type.DOUBLE, 0.0),
+        sim = [Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9 if scenario.mode ==
+                         'realtime' else 0.0),
                Parameter('start', Parameter.Type.STRING, scenario.start),
                *scenario.sim_overrides]
+        if scenario.mode == 'realtime':
+            sim.append(Parameter('real_time_factor', Parameter.Type.DOUBLE,
+                                 float(scenario.real_time_factor)))
         gait0 = scenario.gaits[0][1]
-        stack = Stack('sim', scenario.robot, context=context, overrides={
-            'sim_node': sim,
-            'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, gait0)]})
+        overrides = {name: list(values) for name, values in scenario.overrides.items()}
+        overrides.setdefault('sim_node', []).extend(sim)
+        overrides.setdefault('gait_scheduler_node', []).append(
+            Parameter('gait', Parameter.Type.STRING, gait0))
+        stack = Stack('sim', scenario.robot, context=context, overrides=overrides,
+                      mode=scenario.mode)
         probe = Probe(context, scenario.latency)
+        groups = stack.executor_groups()
         executor = make_executor(scenario.executor, context)
-        for node in [*stack.nodes, probe]:
+        for node in [*groups[0], probe]:
             executor.add_node(node)
+        threads = [ExecutorThread(group, scenario.executor, context).start()
+                   for group in groups[1:]]
         commands = sorted(scenario.commands)
         gaits = sorted(scenario.gaits)[1:]
         pushes = sorted(scenario.pushes, key=lambda x: x[0])
@@ -137,7 +158,8 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
         start = time.monotonic()
         for stop in events:
             sim_node.set_parameters([Parameter('stop_after_s', Parameter.Type.DOUBLE, stop)])
-            sim_node.advance()
+            if stack.wiring.mode == 'lockstep':
+                sim_node.advance()
             while sim_node.t_ns < cv.seconds_to_ns(stop) - sim_node.dt_ns // 2:
                 executor.spin_once(timeout_sec=0.05)
                 if time.monotonic() - start > wall_limit_s:
@@ -160,8 +182,12 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
         counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
-        return _record(probe, wall, counters)
+        record = _record(probe, wall, counters)
+        record.loop = sim_node.loop.summary()
+        return record
     finally:
+        for thread in threads:
+            thread.stop()
         if stack is not None:
             stack.destroy()
         rclpy.shutdown(context=context)
@@ -177,10 +203,25 @@ def _deliver(executor, publisher, msg, arrived, budget_s: float = 5.0) -> None:
         raise TimeoutError(f'{publisher.topic_name} did not reach the stack')
 
 
+def _nearest(table: dict, stamps, tolerance_ns: int = 1_000_000):
+    """table's entries at the stamps (nearest within tolerance, else None)."""
+    keys = np.array(sorted(table), dtype=np.int64)
+    out = []
+    for stamp in stamps:
+        if keys.size == 0:
+            out.append(None)
+            continue
+        i = int(np.clip(np.searchsorted(keys, stamp), 1, keys.size - 1)) if keys.size > 1 else 0
+        best = min((keys[j] for j in {i - 1, i} if 0 <= j < keys.size),
+                   key=lambda k: abs(int(k) - stamp))
+        out.append(table[int(best)] if abs(int(best) - stamp) <= tolerance_ns else None)
+    return out
+
+
 def _record(probe: Probe, wall: float, counters: dict) -> Record:
     stamps = sorted(probe.truth)
     truth = [probe.truth[s] for s in stamps]
-    est = [probe.estimates.get(s) for s in stamps]
+    est = _nearest(probe.estimates, stamps)
     return Record(
         t_s=np.array(stamps) / 1e9, p=np.array([s.p_world for s in truth]),
         v_world=np.array([s.v_world for s in truth]),
