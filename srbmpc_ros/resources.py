@@ -31,13 +31,15 @@ def config_path(*parts: str) -> Path:
 
 
 def load_yaml(path, what: str = 'file'):
-    """Parse a YAML file; a missing file or invalid YAML raises ConfigError naming the file."""
+    """Parse a YAML file (libyaml's C loader where PyYAML has it: ~10x faster); a missing
+    file or invalid YAML raises ConfigError naming the file."""
     import yaml
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f'{what} {str(path)!r} does not exist')
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
     with open(path, encoding='utf-8') as stream:
         try:
-            return yaml.safe_load(stream)
+            return yaml.load(stream, Loader=loader)
         except yaml.YAMLError as err:
             raise ConfigError(f'{path}: invalid YAML: {err}') from err

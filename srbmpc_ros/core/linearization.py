@@ -77,15 +77,6 @@ def _robot_constants(robot: RobotModel):
     return inertia, hit[3], hit[4]
 
 
-def _cross(a, b):
-    """Row-wise cross product of (k, 3) arrays (np.cross without its overhead)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
 def _common_blocks(x_op, u_op, feet_world, robot):
     """Blocks shared by both formulations (world-frame torque, input maps, w-row Jacobians,
     and the continuous dynamics' v_dot and w_dot at the operating point)."""
@@ -93,7 +84,7 @@ def _common_blocks(x_op, u_op, feet_world, robot):
     R = x_op[6:15].reshape(3, 3, order='F')
     forces = np.asarray(u_op, dtype=float).reshape(4, 3)
     levers = np.asarray(feet_world, dtype=float).reshape(4, 3) - p
-    torque = _cross(levers, forces).sum(axis=0)
+    torque = so3.cross_rows(levers, forces).sum(axis=0)
     inertia, inertia_inv, B_v = _robot_constants(robot)
     Iw = inertia @ w
     hat_w = so3.hat(w)
@@ -106,7 +97,7 @@ def _common_blocks(x_op, u_op, feet_world, robot):
     D_u = inv_RT @ lever_hats                                          # eq. 18, a block row
     v_dot = force / robot.mass_kg
     v_dot[2] -= robot.gravity_mps2
-    w_dot = np.linalg.solve(inertia, R.T @ torque - _cross(w[None], Iw[None])[0])
+    w_dot = np.linalg.solve(inertia, R.T @ torque - so3.cross_rows(w[None], Iw[None])[0])
     return R, w, hat_w, torque, inertia_inv, D_w, D_p, D_u, B_v, v_dot, w_dot
 
 

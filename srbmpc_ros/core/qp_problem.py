@@ -18,6 +18,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from . import so3
 from ..errors import SolverError
 
 ROWS_PER_FOOT = 6
@@ -44,12 +45,6 @@ class OsqpSettings:
     scaling: int = 10
 
 
-def _cross(a, b):
-    """Cross product of 3-vectors (np.cross's formula without its overhead)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 _ROWS_CACHE = {}
 _ROWS_CACHE_SIZE = 64
 
@@ -68,9 +63,9 @@ def contact_rows(normals_world: np.ndarray, mu: float) -> np.ndarray:
     for i, n in enumerate(normals):
         n = n / np.linalg.norm(n)
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = _cross(n, _cross(helper, n))
+        t1 = so3.cross(n, so3.cross(helper, n))
         t1 /= np.linalg.norm(t1)
-        t2 = _cross(n, t1)
+        t2 = so3.cross(n, t1)
         rows[i] = [t1 - mu * n, -t1 - mu * n, t2 - mu * n, -t2 - mu * n, n, -n]
     if len(_ROWS_CACHE) >= _ROWS_CACHE_SIZE:
         _ROWS_CACHE.clear()

@@ -39,7 +39,7 @@ def net_wrench(p_world: np.ndarray, feet_world: np.ndarray, forces_world: np.nda
     """Eq. (2): net force and torque about the CoM (world frame) of the feet's GRFs."""
     forces = np.asarray(forces_world, dtype=float).reshape(4, 3)
     levers = np.asarray(feet_world, dtype=float).reshape(4, 3) - p_world
-    return forces.sum(axis=0), np.cross(levers, forces).sum(axis=0)
+    return forces.sum(axis=0), so3.cross_rows(levers, forces).sum(axis=0)
 
 
 def continuous_dynamics(x: np.ndarray, u: np.ndarray, feet_world: np.ndarray,
@@ -49,7 +49,7 @@ def continuous_dynamics(x: np.ndarray, u: np.ndarray, feet_world: np.ndarray,
     R = so3.unvec(x[R_VEC])
     force, torque = net_wrench(p, feet_world, u)
     inertia = robot.inertia_body
-    w_dot = np.linalg.solve(inertia, R.T @ torque - np.cross(w, inertia @ w))
+    w_dot = np.linalg.solve(inertia, R.T @ torque - so3.cross(w, inertia @ w))
     v_dot = force / robot.mass_kg - np.array([0.0, 0.0, robot.gravity_mps2])
     return np.concatenate([v, v_dot, so3.vec(R @ so3.hat(w)), w_dot])
 

@@ -48,26 +48,41 @@ class ContactPlan:
 
     def at(self, t_ns: int) -> ContactState:
         """Contact at t_ns in [t_ns of the plan, end of the plan): the point before t, with
-        its progress advanced; a phase that ends before the next point hands over to it."""
+        its progress advanced; a phase that ends before the next point hands over to it.
+        (Per leg in plain floats: this runs for every sensor sample in two nodes.)"""
         offset = int(t_ns) - self.t_ns
         if offset < 0 or offset >= self.horizon_ns:
             raise MessageError(f'time {t_ns} ns is outside the plan [{self.t_ns}, '
                                f'{self.t_ns + self.horizon_ns}) ns')
         k = offset // self.step_ns
-        dt_s = (offset - k * self.step_ns) / NS_PER_S
-        stance = self.stance[k].copy()
-        progress = self.progress[k] + dt_s / self.duration_s[k]
-        duration = self.duration_s[k].copy()
-        ended = progress >= 1.0 - 1e-9
-        if np.any(ended) and k + 1 < self.stance.shape[0]:
-            left_s = (self.step_ns - (offset - k * self.step_ns)) / NS_PER_S
-            stance[ended] = self.stance[k + 1][ended]
-            duration[ended] = self.duration_s[k + 1][ended]
-            progress[ended] = self.progress[k + 1][ended] - left_s / duration[ended]
-        progress = np.clip(progress, 0.0, 1.0)
-        swing_progress = np.where(stance, 0.0, progress)
-        swing_duration = np.where(stance, self.next_swing_s(), duration)
-        return ContactState(stance, swing_progress, swing_duration)
+        into_s = (offset - k * self.step_ns) / NS_PER_S
+        left_s = self.step_ns / NS_PER_S - into_s
+        lists = self._lists()
+        stance_k, progress_k, duration_k = lists[0][k], lists[1][k], lists[2][k]
+        has_next = k + 1 < len(lists[0])
+        stance, swing_progress, swing_duration = [], [], []
+        for i in range(len(stance_k)):
+            down, duration = stance_k[i], duration_k[i]
+            progress = progress_k[i] + into_s / duration
+            if progress >= 1.0 - 1e-9 and has_next:       # the phase ended: hand over
+                down, duration = lists[0][k + 1][i], lists[2][k + 1][i]
+                progress = lists[1][k + 1][i] - left_s / duration
+            progress = min(max(progress, 0.0), 1.0)
+            stance.append(down)
+            swing_progress.append(0.0 if down else progress)
+            swing_duration.append(self.__dict__['_next_swing'][i] if down else duration)
+        return ContactState(np.array(stance, dtype=bool), np.array(swing_progress),
+                            np.array(swing_duration))
+
+    def _lists(self):
+        """stance, progress, duration as nested lists, and the first swing of each leg
+        (computed once per plan)."""
+        cached = self.__dict__.get('_cached_lists')
+        if cached is None:
+            cached = (self.stance.tolist(), self.progress.tolist(), self.duration_s.tolist())
+            object.__setattr__(self, '_cached_lists', cached)
+            object.__setattr__(self, '_next_swing', self.next_swing_s().tolist())
+        return cached
 
     def next_swing_s(self) -> np.ndarray:
         """(4,) the first swing duration in the plan per leg (a stand: 1 s, never used)."""

@@ -266,7 +266,7 @@ class PyBulletWorld:
         inertial_position, inertial_quat = pybullet.multiplyTransforms(
             link_position, quat, *self._link_to_inertial)
         w_world = R @ w
-        v_inertial = v + np.cross(w_world, np.asarray(inertial_position) - p)
+        v_inertial = v + so3.cross(w_world, np.asarray(inertial_position) - p)
         self._pb('resetBasePositionAndOrientation', self._body, inertial_position,
                  inertial_quat)
         self._pb('resetBaseVelocity', self._body, v_inertial.tolist(), w_world.tolist())
@@ -301,12 +301,13 @@ class PyBulletWorld:
                              self.joints.command_kd, self.joints.torque_limit_nm)
         if not np.isfinite(tau).all():
             raise MessageError(f'joint command gives non-finite torques: {tau.tolist()}')
-        self._pb('setJointMotorControlArray', self._body, self._joint_ids,
-                 pybullet.TORQUE_CONTROL, forces=tau.tolist())
+        client = self._client
+        pybullet.setJointMotorControlArray(self._body, self._joint_ids, pybullet.TORQUE_CONTROL,
+                                           forces=tau.tolist(), physicsClientId=client)
         if self._t_s < self._push.until_s - 1e-12:
             self._pb('applyExternalForce', self._body, -1, self._push.force_world_n.tolist(),
                      self._p_world.tolist(), pybullet.WORLD_FRAME)
-        self._pb('stepSimulation')
+        pybullet.stepSimulation(physicsClientId=client)
         self._t_s += self.dt_s
         self._tau_nm = tau
         self._refresh()
@@ -327,11 +328,13 @@ class PyBulletWorld:
     # ---- read-outs -----------------------------------------------------------------------
     def _refresh(self) -> None:
         """Read the joints and the base once per step (every read-out below uses these)."""
-        states = self._pb('getJointStates', self._body, self._joint_ids)
-        self._q = np.array([state[0] for state in states])
-        self._qd = np.array([state[1] for state in states])
-        position, quat = self._pb('getBasePositionAndOrientation', self._body)
-        v_inertial, w_world = self._pb('getBaseVelocity', self._body)
+        client = self._client
+        states = pybullet.getJointStates(self._body, self._joint_ids, physicsClientId=client)
+        q, qd = zip(*((state[0], state[1]) for state in states))
+        self._q, self._qd = np.array(q), np.array(qd)
+        position, quat = pybullet.getBasePositionAndOrientation(self._body,
+                                                                physicsClientId=client)
+        v_inertial, w_world = pybullet.getBaseVelocity(self._body, physicsClientId=client)
         R_inertial = _matrix(quat)
         R = R_inertial @ self._R_link_inertial.T
         link_position = np.asarray(position) - R @ self._inertial_in_link
@@ -339,7 +342,7 @@ class PyBulletWorld:
         self._R = R
         self._p_world = link_position + R @ self._com_offset_link
         self._w_world = np.asarray(w_world)
-        self._v_world = np.asarray(v_inertial) + np.cross(self._w_world,
+        self._v_world = np.asarray(v_inertial) + so3.cross(self._w_world,
                                                           self._p_world - self._inertial_position)
 
     def _joint_positions_velocities(self):
