@@ -11,13 +11,18 @@ A missing or stale plan or estimate gives a safe stance: m g / 4 upwards on ever
 In one process with realtime mode, bringup spins this node in its own thread, so a tick
 never blocks the leg loop.
 """
+import time
+from dataclasses import replace
+
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from ..core import so3
 from ..core.footholds import Ground
@@ -29,11 +34,16 @@ from ..core.reference import Command
 from ..core.robot import load_robot
 from ..core.srb_dynamics import RigidBodyState
 from ..core.weights import load_weights
+from .markers import predicted_path, tick_markers
 from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
 from .node_base import StackNode, run
+
+
+WEIGHT_KEYS = tuple([f'weights.{stage}.{term}' for stage in ('stage', 'terminal')
+                     for term in parameters.WEIGHT_TERMS] + ['weights.input'])
 
 
 class MpcNode(StackNode):
@@ -50,11 +60,12 @@ class MpcNode(StackNode):
                                     formulation=p['formulation'], solver=p['solver'],
                                     mu=p['mu'],
                                     fz_max_factor=p['fz_max_factor'])
-        self.weights = load_weights(p['weights'])
-        for key, value in p.items():
-            if key.startswith('weights.') and value:
-                self.weights = self._with_weight(self.weights, key, value)
-        self.core = GaitMpc(self.robot, load_gait('trot'), self.weights, self.settings,
+        gait = load_gait('trot')
+        # user-set weight terms (persist across gait switches until set back to [])
+        self._user_weights = {key: list(value) for key, value in p.items()
+                              if key in WEIGHT_KEYS and value}
+        self.weights = self._effective_weights(gait)
+        self.core = GaitMpc(self.robot, gait, self.weights, self.settings,
                             Ground(mu=p['mu']))
         self.step_ns = cv.seconds_to_ns(p['dt_s'])
         self.codec = cv.JointCodec(self.names)
@@ -66,10 +77,18 @@ class MpcNode(StackNode):
         self._reset = False
         self.last_output = None
         self.counters.update(ticks=0, qp_solved=0, qp_failures=0, no_qp_ticks=0,
-                             safe_stance=0)
+                             safe_stance=0, overtime_ticks=0)
+        self._showing, self._show_timer = False, None
+        self._visual = None               # the last tick, for the markers and the path
         self.pub = self.advertise(JointTrajectory, 'grf')
+        self.rates.expect('published.grf', 1.0 / p['dt_s'])
         self.pub_status = self.advertise(DiagnosticArray, 'mpc/status')
         self.pub_reference = self.advertise(Odometry, 'mpc/reference')
+        self.pub_markers = self.create_publisher(MarkerArray, 'mpc/markers', 1)
+        self.pub_path = self.create_publisher(Path, 'mpc/predicted_path', 1)
+        self.create_timer(1.0 / p['visualization_rate_hz'], self.publish_visualization,
+                          clock=self.wall_clock)
+        self._show_weights()
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
         self.subscribe(JointState, 'joint_states', self.on_joints)
         self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
@@ -85,27 +104,77 @@ class MpcNode(StackNode):
     def _with_weight(weights, key, value):
         parts = key.split('.')
         if parts == ['weights', 'input']:
-            from dataclasses import replace
             array = np.asarray(value, dtype=float)
-            if array.shape != (3,) or np.any(array < 0) or not np.all(np.isfinite(array)):
-                raise ConfigError(f'{key} must be 3 finite values >= 0, got {list(value)}')
+            if array.shape != (3,) or np.any(array <= 0) or not np.all(np.isfinite(array)):
+                raise ConfigError(f'{key} must be 3 finite values > 0, got {list(value)}')
             return replace(weights, input=array)
         return weights.with_term(parts[2], list(value), terminal=parts[1] == 'terminal')
 
+    def _effective_weights(self, gait, preset: str = None, user: dict = None):
+        """The `weights` preset (or the gait's) with the user-set terms on top."""
+        preset = self.params['weights'] if preset is None else preset
+        weights = load_weights(preset or gait.weights)
+        for key, value in (self._user_weights if user is None else user).items():
+            weights = self._with_weight(weights, key, value)
+        return weights
+
+    def _show_weights(self) -> None:
+        """Set the weights.* parameters to the weights in force (one-shot, after the
+        parameter callback: a parameter cannot be set from within its own callback)."""
+        if self._show_timer is not None:
+            self.destroy_timer(self._show_timer)
+            self._show_timer = None
+        w = self.weights
+        values = {f'weights.{stage}.{term}': getattr(w, stage)[term]
+                  for stage in ('stage', 'terminal') for term in parameters.WEIGHT_TERMS}
+        values['weights.input'] = w.input
+        self._showing = True
+        try:
+            self.set_parameters([Parameter(k, Parameter.Type.DOUBLE_ARRAY,
+                                           [float(x) for x in v]) for k, v in values.items()])
+        finally:
+            self._showing = False
+
+    def _schedule_show(self) -> None:
+        if self._show_timer is None:
+            self._show_timer = self.create_timer(0.0, self._show_weights, clock=self.wall_clock)
+
     def on_parameters(self, changes) -> SetParametersResult:
-        weights = self.weights
+        """Validate and apply live changes: weights.* (a user override, [] back to the
+        preset), weights (a preset name, '' the gait's), mu, fz_max_factor, height_m."""
+        if self._showing:
+            return SetParametersResult(successful=True)
+        user, preset = dict(self._user_weights), self.params['weights']
+        settings = {}
+        reweigh = False
         for change in changes:
-            if change.name.startswith('weights.'):
-                try:
-                    weights = self._with_weight(weights, change.name, change.value)
-                except (ConfigError, TypeError, ValueError) as err:
-                    return SetParametersResult(successful=False, reason=str(err))
+            reweigh |= change.name in WEIGHT_KEYS or change.name == 'weights'
+            if change.name in WEIGHT_KEYS:
+                if len(change.value) == 0:
+                    user.pop(change.name, None)
+                else:
+                    user[change.name] = list(change.value)
+            elif change.name == 'weights':
+                preset = change.value
+            elif change.name in ('mu', 'fz_max_factor'):
+                settings[change.name] = change.value
+        try:
+            weights = self._effective_weights(self.core.gait, preset, user)
+        except (ConfigError, TypeError, ValueError) as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self._user_weights = user
+        if reweigh:
+            self.weights = weights
+            self.core.mpc.set_weights(weights)
+            self._schedule_show()
+        if settings:
+            self.settings = replace(self.settings, **settings)
+            self.core.mpc.settings = self.core.settings = self.settings
+            if 'mu' in settings:
+                self.core.ground = replace(self.core.ground, mu=settings['mu'])
         for change in changes:
             if change.name in self.params:
                 self.params[change.name] = change.value
-        if weights is not self.weights:
-            self.weights = weights
-            self.core.mpc.set_weights(weights)
         self.command = Command(self.command.vx, self.command.vy, self.command.yaw_rate,
                                self._height())
         return SetParametersResult(successful=True)
@@ -192,7 +261,11 @@ class MpcNode(StackNode):
         else:
             if plan.gait != self.core.gait.name:
                 try:
-                    self.core.set_gait(load_gait(plan.gait))
+                    gait = load_gait(plan.gait)
+                    self.core.set_gait(gait)
+                    self.weights = self._effective_weights(gait)   # the new gait's preset
+                    self.core.mpc.set_weights(self.weights)
+                    self._schedule_show()
                     self.count('gait_switches')
                 except ConfigError as err:
                     self.reject('contact_plan', err)
@@ -203,8 +276,12 @@ class MpcNode(StackNode):
                 self._reset = True
             feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
                 estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
+            started = time.perf_counter()
             out = self.core.update(t_ns / cv.NS_PER_S, state, feet, self.command)
+            if time.perf_counter() - started > self.settings.dt_s:
+                self.count('overtime_ticks')      # longer than its own period (wall)
             self.last_output = out
+            self._visual = (t_ns, out, estimate.R_world_body)
             self.count('ticks')
             if out.mpc.failed:
                 self.count('qp_failures')
@@ -273,8 +350,35 @@ class MpcNode(StackNode):
             self.warn_throttled('wait', 'lock-step: no joint states or plan producer; ticking')
             self.process(force=True)
 
+    def publish_visualization(self) -> None:
+        """The last tick's markers and predicted path, only while someone subscribes."""
+        if self._visual is None:
+            return
+        t_ns, out, R_op = self._visual
+        if self.pub_markers.get_subscription_count():
+            # footholds_world: the contact point of a stance foot, the next touchdown of a
+            # swing foot (the MPC's lever arms)
+            self.pub_markers.publish(tick_markers(
+                t_ns, out.footholds_world, out.mpc.forces_world, out.contact_plan[0],
+                out.footholds_world, self.settings.mu))
+        if self.pub_path.get_subscription_count() and out.mpc.predicted_states is not None:
+            states = out.mpc.predicted_states
+            if self.settings.formulation == 'vecR':
+                rotations = [so3.project(so3.unvec(x[6:15])) for x in states]
+            else:
+                rotations = [R_op @ so3.exp(x[6:9]) for x in states]
+            self.pub_path.publish(predicted_path(t_ns, self.step_ns, states[:, 0:3],
+                                                 np.array(rotations)))
+
     def diagnostic_values(self) -> dict:
-        return {'gait': self.core.gait.name}
+        return {'gait': self.core.gait.name, 'weights': self.weights.name}
+
+    def diagnostic_problems(self) -> list:
+        problems = super().diagnostic_problems()
+        for key in ('qp_failures', 'safe_stance', 'overtime_ticks'):
+            if self.counters.get(key, 0):
+                problems.append(f'{self.counters[key]} {key}')
+        return problems
 
 
 def main(args=None) -> int:

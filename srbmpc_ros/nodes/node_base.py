@@ -14,6 +14,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..errors import ConfigError, MessageError
 from . import parameters
+from .rates import RateMonitor
 
 #: Lock-step topics: reliable, so a step's message is never dropped.
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
@@ -60,6 +61,8 @@ class StackNode(Node):
         # nodes' own on-set checks), mirror it into self.params, which the nodes read
         self.add_post_set_parameters_callback(self._mirror_parameters)
         self.counters = {'rejected': 0, 'timeouts': 0}
+        self.rates = RateMonitor()
+        self._last_report = None
         self._last_log = {}
         self._diagnostics = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         # Pacing timers run on the wall clock: a sim-time timer would wait for the sim itself.
@@ -88,8 +91,13 @@ class StackNode(Node):
         self.warn_throttled(f'reject.{topic}', f'rejected a {topic} message: {err}')
 
     def guarded(self, topic: str, callback: Callable) -> Callable:
-        """Wrap a subscription callback: MessageError -> counted rejection."""
+        """Wrap a subscription callback: counted arrival (rates); MessageError -> counted
+        rejection."""
+        key = f'received.{topic}'
+        tick = self.rates.tick
+
         def wrapper(msg):
+            tick(key)
             try:
                 callback(msg)
             except MessageError as err:
@@ -114,7 +122,8 @@ class StackNode(Node):
         else:
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE)
-        return self.create_publisher(msg_type, topic, qos)
+        return CountedPublisher(self.create_publisher(msg_type, topic, qos), self.rates,
+                                f'published.{topic}')
 
     def producer_present(self, topic: str) -> bool:
         """Whether anything publishes `topic` (lock-step waits for an input while its
@@ -125,19 +134,57 @@ class StackNode(Node):
         """Extra key/values for diagnostics (override)."""
         return {}
 
-    def diagnostic_level(self) -> bytes:
-        return DiagnosticStatus.WARN if self.counters.get('timeouts', 0) else DiagnosticStatus.OK
-
     def publish_diagnostics(self) -> None:
-        values = {**self.counters, **self.diagnostic_values()}
-        status = DiagnosticStatus(level=self.diagnostic_level(), name=self.get_name(),
-                                  message='ok' if self.diagnostic_level() == DiagnosticStatus.OK
-                                  else 'see values',
-                                  hardware_id=str(self.params.get('robot', '')))
+        """One DiagnosticStatus per node: level and message from the counters and the rates
+        (OK, or WARN naming what is wrong), values = counters, rates (Hz of the node's
+        clock) and the node's own figures."""
+        now = self.get_clock().now()
+        report = self.rates.report(now.nanoseconds / 1e9)
+        if report is not None:
+            self._last_report = report
+        rates = {} if self._last_report is None else {
+            f'rate_hz.{key}': f'{value:.1f}' for key, value in
+            sorted(self._last_report.rates_hz.items())}
+        expected = {f'expected_hz.{key}': f'{value:.1f}'
+                    for key, value in sorted(self.rates.expected_hz.items())}
+        values = {**self.counters, **rates, **expected, **self.diagnostic_values()}
+        problems = self.diagnostic_problems()
+        if self._last_report is not None and self._last_report.low:
+            problems.append('low rate: ' + ', '.join(self._last_report.low))
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            name=self.get_name(), message='; '.join(problems) or 'ok',
+            hardware_id=str(self.params.get('robot', '')))
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
+        array.header.stamp = now.to_msg()
         self._diagnostics.publish(array)
+
+    def diagnostic_problems(self) -> list:
+        """What makes this node's status a warning (override to add; each a short phrase)."""
+        problems = []
+        for key in ('timeouts', 'rejected'):
+            if self.counters.get(key, 0):
+                problems.append(f'{self.counters[key]} {key}')
+        return problems
+
+
+class CountedPublisher:
+    """A publisher that counts what it publishes (for the rates in the diagnostics)."""
+
+    def __init__(self, publisher, rates: RateMonitor, key: str) -> None:
+        self.publisher, self._tick, self._key = publisher, rates.tick, key
+
+    def publish(self, msg) -> None:
+        self._tick(self._key)
+        self.publisher.publish(msg)
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+    @property
+    def topic_name(self) -> str:
+        return self.publisher.topic_name
 
 
 def make_executor(kind: str, context=None):

@@ -176,20 +176,26 @@ MPC = (
     Param('formulation', STRING, 'vecR', 'linearization', choices=('vecR', 'eta')),
     Param('solver', STRING, 'daqp', 'QP solver: daqp (condensed, the default) or osqp (sparse)',
           choices=('daqp', 'osqp')),
-    Param('weights', STRING, 'trot', 'initial weight preset (config/weights/<name>.yaml)'),
-    Param('mu', DOUBLE, 0.6, 'friction coefficient of the QP', (0.05, 3.0)),
-    Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0)),
+    Param('weights', STRING, '', 'weight preset (config/weights/<name>.yaml, e.g. a Table II '
+          'column: table2_sim_trotting); empty: the gait preset\'s', read_only=False),
+    Param('mu', DOUBLE, 0.6, 'friction coefficient of the QP', (0.05, 3.0), read_only=False),
+    Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0),
+          read_only=False),
+    Param('visualization_rate_hz', DOUBLE, 10.0, 'mpc/markers and mpc/predicted_path rate '
+          '(wall Hz; built only while someone subscribes)', (0.1, 10.0)),
     Param('height_m', DOUBLE, 0.0, 'commanded body height (m); 0: the robot nominal height',
           (0.0, 1.0), read_only=False),
     Param('estimate_timeout_s', DOUBLE, 0.05, 'realtime: estimate age (s, against the node '
           'clock) before a safe stance', (0.001, 10.0), read_only=False),
     Param('plan_timeout_s', DOUBLE, 0.1, 'contact plan age (s, against the estimate stamp) '
           'before a safe stance', (0.001, 10.0), read_only=False),
-    *(Param(f'weights.{stage}.{term}', DOUBLES, [], f'{stage} weight of {term} (3 values);'
-            ' empty: the preset', read_only=False)
+    # None: filled with the weights in force; a value you set persists across gait switches
+    # until you set it back to empty ([])
+    *(Param(f'weights.{stage}.{term}', DOUBLES, None, f'{stage} weight of {term} (3 values); '
+            'set to override the preset, [] to go back to it', read_only=False)
       for stage in ('stage', 'terminal') for term in WEIGHT_TERMS),
-    Param('weights.input', DOUBLES, [], 'input weight R_u (3 values); empty: the preset',
-          read_only=False),
+    Param('weights.input', DOUBLES, None, 'input weight R_u (3 values); set to override the '
+          'preset, [] to go back to it', read_only=False),
 )
 
 LEG_CONTROLLER = (
