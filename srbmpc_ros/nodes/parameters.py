@@ -177,7 +177,7 @@ MPC = (
     Param('solver', STRING, 'daqp', 'QP solver: daqp (condensed, the default) or osqp (sparse)',
           choices=('daqp', 'osqp')),
     Param('weights', STRING, '', 'weight preset (config/weights/<name>.yaml, e.g. a Table II '
-          'column: table2_sim_trotting); empty: the gait preset\'s', read_only=False),
+          "column: table2_sim_trotting); empty: the gait preset's", read_only=False),
     Param('mu', DOUBLE, 0.6, 'friction coefficient of the QP', (0.05, 3.0), read_only=False),
     Param('fz_max_factor', DOUBLE, 3.0, 'normal force limit x m g / stance feet', (0.5, 20.0),
           read_only=False),
