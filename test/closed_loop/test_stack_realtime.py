@@ -1,0 +1,55 @@
+"""The node stack in realtime mode: sim_node paced by the wall clock at real_time_factor,
+sensors on their own schedules (IMU offset a quarter period, jitter, latency), best-effort
+sensor QoS, depth-1 control topics, every node in its own executor thread; nothing waits.
+
+Judged on ground truth with the lock-step thresholds (test_stack_lockstep.py). The factor
+is one this machine sustains: SRBMPC_REALTIME_FACTOR (default 0.1 for the short default-
+tier run, which must pass on a loaded machine; the slow tier's 20 s trot uses
+SRBMPC_REALTIME_FACTOR_SLOW, default 0.25). Missed deadlines and latency are printed (the
+benchmark, srbmpc_bench_stack, reports them against targets; a test does not fail on time).
+"""
+import os
+
+import pytest
+
+pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+pytestmark = pytest.mark.ros
+
+from srbmpc_ros.core.robot import load_robot  # noqa: E402
+from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
+
+SPEED_TOLERANCE = 0.10
+ESTIMATOR_DRIFT_FRACTION = 0.05
+ESTIMATOR_VELOCITY_RMS_MPS = 0.05
+FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.1'))
+FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.25'))
+
+
+def _realtime_trot(duration_s, factor, vx=0.3):
+    record = run_stack(Scenario(duration_s=duration_s, commands=[(0.0, vx, 0.0, 0.0)],
+                                mode='realtime', real_time_factor=factor))
+    s = summary(record, load_robot('panther').nominal_height_m)
+    print({**s, 'loop': record.loop, 'factor': factor})
+    return record, s
+
+
+def test_realtime_trot_short_run_walks_on_ground_truth():
+    """2 s of realtime trot from the standing start at a factor low enough for a loaded
+    machine: no fall, forward at the commanded speed, estimates that track the truth."""
+    record, s = _realtime_trot(2.0, FACTOR)
+    assert not s['fell'], s
+    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    sim = record.counters['sim_node']
+    assert sim['steps'] >= 1990                     # paced: sim time advanced 2 s
+    assert record.loop['samples'] > 900             # 500 Hz encoders, each published
+
+
+@pytest.mark.slow
+def test_realtime_trot_20s_meets_the_lockstep_thresholds():
+    record, s = _realtime_trot(20.0, FACTOR_SLOW)
+    assert not s['fell'], s
+    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
+    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
