@@ -127,6 +127,13 @@ class LegController:
         return JointCommand(np.zeros(NUM_JOINTS), q.copy(), np.zeros(NUM_JOINTS),
                             np.zeros(NUM_JOINTS), np.full(NUM_JOINTS, float(kd)))
 
+    @staticmethod
+    def hold(q_stand_rad: np.ndarray, kp: float, kd: float) -> JointCommand:
+        """Safe output: joint PD to the standing angles (kp N m/rad, kd N m s/rad)."""
+        return JointCommand(np.zeros(NUM_JOINTS), np.asarray(q_stand_rad, float).copy(),
+                            np.zeros(NUM_JOINTS), np.full(NUM_JOINTS, float(kp)),
+                            np.full(NUM_JOINTS, float(kd)))
+
     def update(self, t_s: float, x: LegInputs) -> LegOutput:
         """The joint command (effort clamped to the torque limits); never NaN."""
         g = self.gains

@@ -25,6 +25,10 @@ from .contact_plan import sample_gait
 from .node_base import StackNode, run
 
 
+#: a recovery stand ends when the body is back at this fraction of the commanded height
+RECOVERED = 0.9
+
+
 class GaitSchedulerNode(StackNode):
     TABLE = parameters.SCHEDULER
 
@@ -40,7 +44,9 @@ class GaitSchedulerNode(StackNode):
         self._command_wall = None
         self._due = None
         self._last = None             # (stamp, plan msg, footholds msg)
-        self.counters.update(plans=0, gait_switches=0)
+        self.counters.update(plans=0, gait_switches=0, recovery_stands=0)
+        self._stand = load_gait('stand')
+        self._recovering = False
         self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
         self.pub_footholds = self.advertise(PoseArray, 'footholds')
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
@@ -84,8 +90,9 @@ class GaitSchedulerNode(StackNode):
         if self._due is not None and t < self._due:
             return                                        # between plans: not decoded
         state = cv.odometry_from_bytes(data)
-        plan = sample_gait(self.gait, t, self.step_ns, self.points)
-        points = plan_footholds(self.robot, self.gait, self.ground, t / cv.NS_PER_S,
+        gait = self._gait_for(state)
+        plan = sample_gait(gait, t, self.step_ns, self.points)
+        points = plan_footholds(self.robot, gait, self.ground, t / cv.NS_PER_S,
                                 state.p_world, state.v_world, state.R_world_body,
                                 self._current_command())
         plan_msg, footholds_msg = cv.contact_plan_bytes(plan), cv.footholds_bytes(t, points)
@@ -96,8 +103,23 @@ class GaitSchedulerNode(StackNode):
         self.pub_footholds.publish(footholds_msg)
         self.pub_plan.publish(plan_msg)
 
+    def _gait_for(self, state):
+        """The commanded gait, or all feet down while the body is far below the commanded
+        height (after a fall, a damped collapse, a crouched start): stand up first."""
+        fraction = self.params['recovery_height_fraction']
+        height = state.p_world[2] - self.ground.height(state.p_world[0])
+        low = fraction > 0.0 and height < fraction * self._current_command().height_m
+        # hysteresis: back to the gait once nearly up (RECOVERED of the commanded height)
+        if low and not self._recovering:
+            self._recovering = True
+            self.count('recovery_stands')
+            self.warn_throttled('recover', f'body {height:.3f} m high: standing up first')
+        elif self._recovering and height > RECOVERED * self._current_command().height_m:
+            self._recovering = False
+        return self._stand if self._recovering else self.gait
+
     def diagnostic_values(self) -> dict:
-        return {'gait': self.gait.name}
+        return {'gait': self.gait.name, 'recovering': self._recovering}
 
 
 def main(args=None) -> int:

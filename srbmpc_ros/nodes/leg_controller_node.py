@@ -6,7 +6,10 @@ Cartesian PD plus joint position/velocity targets and per-leg gains that the exe
 applies at its own rate (core/joint_command.py). Lock-step: the command for step t uses the
 joint states and estimate stamped t, the plan (and its footholds) and the GRFs due by t.
 Realtime: the newest inputs, judged on their stamps against the joint state's. Missing or
-stale upstream (GRFs, estimate or plan older than their timeouts) -> joint damping.
+stale upstream (GRFs, estimate or plan older than their timeouts) -> the safe behaviour:
+joint damping (default; on a robot the drives then need an explicit enable) or, in the
+simulation's wiring, a joint-space hold of the standing angles, so that the stack resumes
+when the inputs come back.
 """
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -18,7 +21,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.gait import load_gait
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
-from ..core.leg_kinematics import LegKinematics, joint_names, joint_table
+from ..core.leg_kinematics import (LegKinematics, joint_names, joint_table,
+                                   nominal_joint_angles)
 from ..core.robot import load_robot
 from ..errors import ConfigError
 from . import conversions as cv
@@ -61,7 +65,8 @@ class LegControllerNode(StackNode):
         self.grfs = PeriodicInput()
         self._gaits = {}
         self._last = None               # (stamp, command bytes)
-        self.counters.update(commands=0, damping=0, nonfinite_legs=0)
+        self.counters.update(commands=0, damping=0, holding=0, nonfinite_legs=0)
+        self.q_stand = nominal_joint_angles(self.robot)
         self.pub = self.advertise(JointState, 'joint_commands')
         self.subscribe(JointState, 'joint_states', self.on_joints)
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
@@ -136,10 +141,15 @@ class LegControllerNode(StackNode):
 
     # ---- lock-step -----------------------------------------------------------------------
     def _ready(self, t: int) -> bool:
-        if t not in self._estimates or not self.plans.ready(t) or not self.grfs.ready(t):
+        """The inputs of step t are in, or a later one of each came (then t's was lost:
+        producers publish in stamp order; the command uses the newest one up to t)."""
+        def arrived(table, stamp):
+            return stamp in table or (bool(table) and max(table) > stamp)
+        if not arrived(self._estimates, t) or not self.plans.ready(t) or \
+                not self.grfs.ready(t):
             return False
         plan = self.plans.at(t)
-        return plan is None or plan.t_ns in self._footholds
+        return plan is None or arrived(self._footholds, plan.t_ns)
 
     def process(self, force: bool = False) -> None:
         while self._joints:
@@ -187,9 +197,12 @@ class LegControllerNode(StackNode):
               and footholds is not None and plan.t_ns <= t < plan.t_ns + plan.horizon_ns
               and grf.t_ns <= t)
         if not ok:
-            self.count('damping')
-            self.warn_throttled('damp', 'estimate, plan or GRFs missing or stale: damping')
-            command = self.controller.damping(joints.q_rad, p['damping_kd'])
+            self.count('damping' if p['safe_behavior'] == 'damp' else 'holding')
+            self.warn_throttled('safe', f'estimate, plan or GRFs missing or stale: '
+                                f'{p["safe_behavior"]}')
+            command = self.controller.damping(joints.q_rad, p['damping_kd']) \
+                if p['safe_behavior'] == 'damp' else \
+                self.controller.hold(self.q_stand, p['hold_kp'], p['damping_kd'])
             self.controller.reset(t / cv.NS_PER_S)
         else:
             contact = plan.at(t)

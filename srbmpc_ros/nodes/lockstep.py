@@ -18,6 +18,7 @@ class PeriodicInput:
         self.periods: Dict[int, int] = {}
         self.due: Optional[int] = None
         self.latest: Optional[int] = None
+        self.lost = 0                 # due messages given up because a later one came
 
     def start(self, t0_ns: int) -> None:
         if self.due is None:
@@ -36,13 +37,19 @@ class PeriodicInput:
             self.latest = max(self.messages) if self.messages else None
 
     def ready(self, t_ns: int) -> bool:
-        """Whether every message due for step t has arrived (advances `due`)."""
+        """Whether every message due for step t has arrived (advances `due`). A message
+        stamped after step t means the one due was lost (a producer publishes in stamp
+        order): the step goes on without it (counted in `lost`)."""
         if self.due is None:
             return True
         while self.due < t_ns or (self.due == t_ns and not self.strict):
             limit = t_ns - 1 if self.strict else t_ns
             answers = [s for s in self.messages if self.due <= s <= limit]
             if not answers:
+                if self.latest is not None and self.latest > limit:
+                    self.lost += 1
+                    self.due = limit + 1
+                    return True
                 return False
             stamp = min(answers)
             self.due = stamp + self.periods[stamp]

@@ -219,7 +219,9 @@ class MpcNode(StackNode):
         while self._estimates:
             t = min(self._estimates)
             self.plans.start(t)
-            waiting = self.lockstep and (t not in self._joints or not self.plans.ready(t))
+            # the joint states of tick t, or a later sample (t's was lost)
+            joints_in = t in self._joints or (self._joints and max(self._joints) > t)
+            waiting = self.lockstep and (not joints_in or not self.plans.ready(t))
             if waiting and not force:
                 return
             if waiting:
@@ -258,6 +260,9 @@ class MpcNode(StackNode):
             self.warn_throttled('safe', 'stale or missing estimate, contact plan or joint '
                                 'states: safe stance')
             forces = self._safe_forces()
+            # the estimate may come back in another frame (a restarted estimator starts its
+            # odom frame again): the next good tick restarts the reference from it
+            self._reset = False
         else:
             if plan.gait != self.core.gait.name:
                 try:
@@ -271,6 +276,12 @@ class MpcNode(StackNode):
                     self.reject('contact_plan', err)
             state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
                                    estimate.w_body)
+            if self._last is not None and t_ns - self._last[0] > 3 * self.step_ns:
+                # a gap in the estimates (the estimator died and came back, perhaps in a new
+                # odom frame): the reference restarts from the estimate, never chases the
+                # old one
+                self._reset = False
+                self.count('reference_resets')
             if not self._reset:
                 self.core.reset(t_ns / cv.NS_PER_S, state)
                 self._reset = True

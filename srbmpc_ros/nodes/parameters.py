@@ -166,6 +166,9 @@ SCHEDULER = (
     Param('slope_rad', DOUBLE, 0.0, 'ground slope for the footholds (rad)', (-0.4, 0.4)),
     Param('cmd_vel_timeout_s', DOUBLE, 0.0, 'cmd_vel age (wall s, judged on arrival) before it'
           ' falls back to zero; 0: hold the last', (0.0, 3600.0), read_only=False),
+    Param('recovery_height_fraction', DOUBLE, 0.7, 'below this fraction of the commanded '
+          'height (above the ground) the plan is a stand until the body is up again; 0: off',
+          (0.0, 1.0), read_only=False),
 )
 
 WEIGHT_TERMS = ('p', 'v', 'R', 'w')
@@ -206,8 +209,15 @@ LEG_CONTROLLER = (
           'stamp) before the legs damp', (0.001, 10.0), read_only=False),
     Param('plan_timeout_s', DOUBLE, 0.1, 'plan age (s, against the joint state stamp) before '
           'the legs damp', (0.001, 10.0), read_only=False),
+    Param('safe_behavior', STRING, 'damp', 'what the legs do while the estimate, plan or GRFs '
+          'are missing or stale: damp (joint damping: the robot sinks; a robot then needs an '
+          'explicit enable), hold (joint PD to the standing angles: the stack resumes when '
+          'the inputs come back; the sim wiring uses it)', choices=('damp', 'hold'),
+          read_only=False),
     Param('damping_kd', DOUBLE, 0.5, 'joint damping (N m s/rad) of the safe output',
           (0.0, 20.0), read_only=False),
+    Param('hold_kp', DOUBLE, 20.0, 'hold: joint stiffness (N m/rad) towards the standing '
+          'angles', (0.0, 200.0), read_only=False),
     Param('swing_height_m', DOUBLE, 0.0, 'swing apex above the higher end point (m); 0: the '
           "gait preset's", (0.0, 0.3), read_only=False),
     # None: the robot description's leg_controller section gives the value at start-up

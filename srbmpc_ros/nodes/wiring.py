@@ -65,4 +65,7 @@ def wiring(backend: str = 'sim', mode: str = '', robot: str = 'panther',
     nodes = (BACKEND_NODES[backend],) + CONTROL_NODES
     parameters = {name: {'use_sim_time': use_sim_time, 'mode': mode, 'robot': robot}
                   for name in nodes}
+    # in simulation the legs hold the standing angles while an input is missing, so the
+    # stack resumes when the node comes back; a robot damps (and needs an explicit enable)
+    parameters['leg_controller_node']['safe_behavior'] = 'hold' if backend == 'sim' else 'damp'
     return Wiring(backend, mode, hil, nodes, parameters)
