@@ -7,14 +7,17 @@ rclpy topics (nodes.bringup); the sim publishes /clock and waits for each answer
 `run_stack(Scenario)` is the harness the closed-loop tests and the benchmark use: the
 Stack plus a probe node that publishes cmd_vel / gait switches / pushes at sim times (the
 sim paused at each, so they land on the same step every run) and records
-ground_truth/odom and state_estimate.
+ground_truth/odom and state_estimate. With `record_dir` it also records every stack topic
+into a rosbag2 bag (tools/recorder.Recorder, in the same executor); `progress` is called
+with (sim s, wall s) while it runs. The demo itself (record, plot, summary) is
+tools/demo_stack.py; main() here runs it.
 """
 import argparse
 import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rclpy
@@ -46,6 +49,9 @@ class Scenario:
     executor: str = 'events'
     sim_overrides: List[Parameter] = field(default_factory=list)
     latency: bool = False           # record imu/data -> joint_commands arrival times
+    # {node name: [Parameter, ...]} for any node of the Stack, applied after the harness's
+    # own (sim start / stop_after_s, the first gait), so they win
+    overrides: Dict[str, List[Parameter]] = field(default_factory=dict)
 
 
 @dataclass
@@ -62,6 +68,7 @@ class Record:
     wall_s: float
     counters: dict
     latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    recording: object = None        # tools/recorder.RecordingSummary with record_dir
 
 
 class Probe(Node):
@@ -105,23 +112,40 @@ def rpy_of(R: np.ndarray) -> np.ndarray:
                      np.arctan2(R[1, 0], R[0, 0])])
 
 
-def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
-    """Run the scenario through real rclpy topics (own context) and return the record."""
+def run_stack(scenario: Scenario, wall_limit_s: float = 900.0, *,
+              record_dir=None, record_topics: Optional[Sequence[str]] = None,
+              progress: Optional[Callable[[float, float], None]] = None,
+              progress_period_s: float = 5.0) -> Record:
+    """Run the scenario through real rclpy topics (own context) and return the record.
+
+    record_dir: a new folder for a rosbag2 bag of `record_topics` (default every stack
+    topic; Recorder raises ConfigError if the folder exists), matched before the sim steps
+    and closed at the end (Record.recording). progress(sim_s, wall_s): called every
+    progress_period_s wall seconds while the sim steps, and once at the end."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    stack = None
+    stack = recorder = None
     try:
         sim = [Parameter('stop_after_s', Parameter.Type.DOUBLE, 0.0),
                Parameter('start', Parameter.Type.STRING, scenario.start),
                *scenario.sim_overrides]
         gait0 = scenario.gaits[0][1]
-        stack = Stack('sim', scenario.robot, context=context, overrides={
-            'sim_node': sim,
-            'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, gait0)]})
+        overrides = {'sim_node': sim,
+                     'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, gait0)]}
+        for name, params in scenario.overrides.items():
+            overrides[name] = [*overrides.get(name, []), *params]
+        stack = Stack('sim', scenario.robot, context=context, overrides=overrides)
         probe = Probe(context, scenario.latency)
         executor = make_executor(scenario.executor, context)
         for node in [*stack.nodes, probe]:
             executor.add_node(node)
+        if record_dir is not None:
+            from .recorder import Recorder
+            recorder = Recorder(record_dir, record_topics, context=context,
+                                robot=scenario.robot)
+            executor.add_node(recorder)
+            recorder.start()
+            _await_recorder(recorder, [*stack.nodes, probe], executor)
         commands = sorted(scenario.commands)
         gaits = sorted(scenario.gaits)[1:]
         pushes = sorted(scenario.pushes, key=lambda x: x[0])
@@ -135,13 +159,18 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
         events = sorted({t for t, *_ in commands} | {t for t, _ in gaits}
                         | {t for t, _ in pushes} | {scenario.duration_s})
         start = time.monotonic()
+        next_report = start + progress_period_s
         for stop in events:
             sim_node.set_parameters([Parameter('stop_after_s', Parameter.Type.DOUBLE, stop)])
             sim_node.advance()
             while sim_node.t_ns < cv.seconds_to_ns(stop) - sim_node.dt_ns // 2:
                 executor.spin_once(timeout_sec=0.05)
-                if time.monotonic() - start > wall_limit_s:
+                now = time.monotonic()
+                if now - start > wall_limit_s:
                     raise TimeoutError(f'stack run exceeded {wall_limit_s} s of wall time')
+                if progress is not None and now >= next_report:
+                    progress(sim_node.t_ns / 1e9, now - start)
+                    next_report = now + progress_period_s
             while commands and commands[0][0] <= stop + 1e-9:
                 _, vx, vy, wz = commands.pop(0)
                 _deliver(executor, probe.cmd, cv.twist_msg(vx, vy, wz),
@@ -157,14 +186,37 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
                          lambda: len(sim_node._pushes) > 0 or
                          sim_node.counters.get('pushes', 0) > count)
         wall = time.monotonic() - start
+        if progress is not None:
+            progress(sim_node.t_ns / 1e9, wall)
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
         counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
-        return _record(probe, wall, counters)
+        record = _record(probe, wall, counters)
+        if recorder is not None:
+            recorder.settle(executor)
+            record.recording = recorder.stop()
+        return record
     finally:
+        if recorder is not None:
+            recorder.destroy_node()      # closes the bag if the run failed
         if stack is not None:
             stack.destroy()
         rclpy.shutdown(context=context)
+
+
+def _await_recorder(recorder, nodes, executor, timeout_s: float = 10.0) -> None:
+    """Spin until the recorder has subscribed to (and matched) every recorded topic that
+    these nodes publish, so the bag holds the run from its first step."""
+    published = {pub.topic_name for node in nodes for pub in node.publishers}
+    wanted = [c for name, c in recorder.channels.items() if name in published]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if all(c.subscription is not None or c.skip for c in wanted) and recorder.ready():
+            return
+        executor.spin_once(timeout_sec=0.02)
+    missing = [c.fqn for c in wanted if c.subscription is None and not c.skip]
+    recorder.notes.append(f'recording started before every topic was matched '
+                          f'(not yet subscribed: {missing})')
 
 
 def _deliver(executor, publisher, msg, arrived, budget_s: float = 5.0) -> None:
