@@ -31,9 +31,10 @@ $(STAMP): $(BIN)/python setup.py
 
 install: $(STAMP)
 
-# The main job: the ROS 2 node stack closed loop in PyBullet (headless, lock-step trot).
+# The main job: the ROS 2 node stack closed loop in PyBullet (headless, lock-step): a trot at
+# 0.3 m/s, then stand; recorded (rosbag2, MCAP), plotted and summarized into $(OUT)/demo/.
 demo: install
-	$(BIN)/python -m srbmpc_ros.tools.stack_demo --duration 6
+	$(BIN)/python -m srbmpc_ros.tools.demo_stack --record $(OUT)/demo --overwrite
 
 # The paper's Sec. III-A scenarios in the single-rigid-body simulator (outputs in $(OUT)/).
 demo-srb: install

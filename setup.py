@@ -39,6 +39,7 @@ CONSOLE_SCRIPTS = [
     'srbmpc_record = srbmpc_ros.tools.record:main',
     'srbmpc_echo = srbmpc_ros.tools.echo:main',
     'srbmpc_plot = srbmpc_ros.tools.plot:main',
+    'srbmpc_tune = srbmpc_ros.tools.tune:main',
 ]
 
 setup(

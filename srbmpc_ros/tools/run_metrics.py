@@ -4,6 +4,7 @@ and the nodes' counters: what srbmpc_tune tabulates and the demo summarizes.
 Definitions (all on the header stamps, i.e. simulated time):
 - commanded path: the cmd_vel keyframes (body-frame vx, vy m/s, yaw rate rad/s, held until
   the next keyframe) integrated from the first ground-truth pose (commanded_path);
+- distance_m: horizontal displacement of the body from the first to the last sample;
 - speed_mps / cmd_speed_mps: horizontal displacement of the body / of the commanded path
   from the first to the last ground-truth sample, over that time;
 - lateral error: the component of p_xy(t) - p_cmd_xy(t) along the commanded heading's left
@@ -31,6 +32,7 @@ SOLVED_STATUSES = (0.0, 1.0, 2.0)
 #: (column, unit / meaning) in table order
 COLUMNS: Tuple[Tuple[str, str], ...] = (
     ('sim_s', 'simulated seconds covered by /ground_truth/odom'),
+    ('distance_m', 'horizontal displacement of the body, first to last sample'),
     ('speed_mps', 'mean horizontal speed (displacement / time)'),
     ('cmd_speed_mps', 'the same of the commanded path'),
     ('max_roll_deg', 'max |roll|'),
@@ -121,6 +123,7 @@ def _truth_metrics(truth, commands, nominal_height_m: float, height_cmd_m: float
     down = (p[:, 2] < FALL_HEIGHT_FRACTION * nominal_height_m) | (tilt > FALL_TILT_DEG)
     return {
         'sim_s': float(t[-1]),
+        'distance_m': float(np.linalg.norm(p[-1, :2] - p[0, :2])),
         'speed_mps': float(np.linalg.norm(p[-1, :2] - p[0, :2]) / span),
         'cmd_speed_mps': float(np.linalg.norm(cmd_xy[-1] - cmd_xy[0]) / span),
         'max_roll_deg': float(np.degrees(np.abs(roll).max())),

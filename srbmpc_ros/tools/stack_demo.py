@@ -1,8 +1,8 @@
-"""The node stack in PyBullet, headless, lock-step: a trot at 0.3 m/s, then what happened.
+"""The node stack in PyBullet, headless, lock-step, through real rclpy topics.
 
-`srbmpc_stack_demo [--robot panther] [--duration 6] [--vx 0.3] [--yaw-rate 0]`
-(or `python -m srbmpc_ros.tools.stack_demo`). Every node runs in this process through real
-rclpy topics (nodes.bringup); the sim publishes /clock and waits for each answer.
+`srbmpc_stack_demo` (or `python -m srbmpc_ros.tools.stack_demo`) runs the demo of
+tools/demo_stack.py. Every node runs in this process through real rclpy topics
+(nodes.bringup); the sim publishes /clock and waits for each answer.
 
 `run_stack(Scenario)` is the harness the closed-loop tests and the benchmark use: the
 Stack plus a probe node that publishes cmd_vel / gait switches / pushes at sim times (the
@@ -12,7 +12,6 @@ into a rosbag2 bag (tools/recorder.Recorder, in the same executor); `progress` i
 with (sim s, wall s) while it runs. The demo itself (record, plot, summary) is
 tools/demo_stack.py; main() here runs it.
 """
-import argparse
 import os
 import sys
 import time
@@ -275,33 +274,9 @@ def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None)
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--robot', default='panther')
-    parser.add_argument('--duration', type=float, default=6.0, help='sim seconds')
-    parser.add_argument('--vx', type=float, default=0.3, help='forward speed command (m/s)')
-    parser.add_argument('--yaw-rate', type=float, default=0.0, help='yaw rate command (rad/s)')
-    parser.add_argument('--gait', default='trot')
-    args = parser.parse_args(argv)
-    from ..core.robot import load_robot
-    height = load_robot(args.robot).nominal_height_m
-    print(f'stack demo: {args.robot} {args.gait} at {args.vx} m/s, {args.yaw_rate} rad/s for '
-          f'{args.duration} s (lock-step, PyBullet DIRECT)', flush=True)
-    record = run_stack(Scenario(robot=args.robot, duration_s=args.duration,
-                                commands=[(0.0, args.vx, 0.0, args.yaw_rate)],
-                                gaits=[(0.0, args.gait)]))
-    s = summary(record, height)
-    print(f"  simulated {s['sim_s']:.2f} s in {s['wall_s']:.1f} s wall "
-          f"(real-time factor {s['real_time_factor']:.2f})")
-    print(f"  distance {s['distance_m']:.3f} m, mean forward speed {s['mean_vx_mps']:.3f} m/s "
-          f"(command {args.vx}), mean yaw rate {s['mean_yaw_rate_radps']:.3f} rad/s")
-    print(f"  body height mean {s['height_mean_m']:.3f} m, min {s['height_min_m']:.3f} m "
-          f"(nominal {height}); max |roll|,|pitch| {s['max_roll_pitch_deg']:.1f} deg")
-    print(f"  falls: {'YES' if s['fell'] else 'none'}; lock-step timeouts: {s['timeouts']}; "
-          f"QP failures: {s['qp_failures']}; rejected messages: {s['rejected']}; "
-          f"safe stances: {s['safe_stance']}; damped steps: {s['damping']}")
-    print(f"  estimator: final horizontal error {s['estimator_final_xy_error_m']:.4f} m, "
-          f"velocity RMS error {s['estimator_velocity_rms_mps']:.4f} m/s")
-    return 1 if s['fell'] or s['timeouts'] else 0
+    """The demo: tools/demo_stack.main (record, plot, one-line summary)."""
+    from .demo_stack import main as demo_main
+    return demo_main(argv)
 
 
 if __name__ == '__main__':

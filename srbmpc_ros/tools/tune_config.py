@@ -131,7 +131,7 @@ def _by_node(section, what: str) -> Dict[str, dict]:
                           f'{section!r}')
     for node, params in section.items():
         if node not in NODES:
-            raise ConfigError(f'{what}: unknown node {node!r}; the stack\'s nodes are '
+            raise ConfigError(f"{what}: unknown node {node!r}; the stack's nodes are "
                               f'{list(NODES)}')
         if not isinstance(params, dict):
             raise ConfigError(f'{what}.{node}: expected a mapping parameter -> value, got '
@@ -152,7 +152,7 @@ def check_value(node: str, name: str, value, where: str = ''):
     where = where or f'parameters.{node}.{name}'
     for (owner, owned), reason in OWNED.items():
         if owned == name and owner in ('*', node):
-            raise ConfigError(f'{where}: {node} parameter {name!r} is not a trial\'s to set: '
+            raise ConfigError(f"{where}: {node} parameter {name!r} is not a trial's to set: "
                               f'{reason}')
     table = {p.name: p for p in NODE_TABLES[node][0]}
     param = table.get(name)
@@ -182,7 +182,7 @@ def check_value(node: str, name: str, value, where: str = ''):
     if param.range is not None and param.type in (P.DOUBLE, P.INTEGER):
         low, high = param.range
         if not low <= value <= high:
-            raise ConfigError(f'{where}: {value!r} is outside {node} {name}\'s range '
+            raise ConfigError(f"{where}: {value!r} is outside {node} {name}'s range "
                               f'[{low:g}, {high:g}]')
     return value
 
