@@ -107,8 +107,9 @@ def run_trial(config: TuneConfig, trial: Trial, folder: Path, nominal_height_m: 
     counters: dict = {}
 
     def report(sim_s: float, wall_s: float) -> None:
-        log(f'  trial {trial.number}: sim {sim_s:.2f} / {s.duration_s:g} s, {wall_s:.0f} s '
-            f'wall', flush=True)
+        if sim_s < s.duration_s - 0.01:        # the trial's own line reports the end
+            log(f'  trial {trial.number}: sim {sim_s:.2f} / {s.duration_s:g} s, '
+                f'{wall_s:.0f} s wall', flush=True)
 
     bag = folder / 'bag'
     try:
