@@ -1,15 +1,16 @@
 """`make demo`: the node stack in PyBullet (headless, lock-step), a trot then a gait switch,
 recorded, plotted, summarized.
 
-    srbmpc_stack_demo [--record DIR] [--overwrite] [--duration 8] [--switch-at 5]
+    srbmpc_stack_demo [--record DIR] [--overwrite] [--duration 8] [--switch-at S]
                       [--vx 0.3] [--yaw-rate 0] [--gait trot] [--then stand] [--robot panther]
 
 (or `python -m srbmpc_ros.tools.demo_stack`). Prints the calibration figure
 (tools/calibration), then a progress line (sim and wall seconds) every --progress-s wall
 seconds, then one summary line (distance, speed, falls, QP failures, estimator error,
 real-time factor). Timeline: `--gait` at `--vx` m/s and `--yaw-rate` rad/s from 0, the
-command set to zero at --switch-at and the gait switched to `--then` (a gait_scheduler_node
-`gait` change, as `ros2 param set`); --duration simulated seconds in all.
+command set to zero at --switch-at (default 5/8 of --duration) and the gait switched to
+`--then` (a gait_scheduler_node `gait` change, as `ros2 param set`); --duration simulated
+seconds in all.
 
 Leaves in DIR (default out/demo): bag/ (a rosbag2 bag, MCAP, of every stack topic, with
 parameters.yaml, robot.yaml, version.yaml, recording.yaml: tools/recorder), the PNGs of
@@ -30,6 +31,7 @@ from ..core.gait import GAIT_NAMES
 from ..errors import ConfigError
 
 BAG = 'bag'
+SWITCH_FRACTION = 5.0 / 8.0        # of --duration: trot 5 s, stand 3 s by default
 SUMMARY = 'summary.json'
 
 
@@ -70,8 +72,9 @@ def main(argv=None) -> int:
     parser.add_argument('--robot', default='panther')
     parser.add_argument('--duration', type=float, default=8.0,
                         help='sim seconds (8: about 40-90 s of stepping here)')
-    parser.add_argument('--switch-at', type=float, default=5.0,
-                        help='sim time of the stop and the gait switch (s)')
+    parser.add_argument('--switch-at', type=float, default=None,
+                        help='sim time of the stop and the gait switch (s; default 5/8 of '
+                        '--duration: 5 s of 8)')
     parser.add_argument('--vx', type=float, default=0.3, help='forward speed command (m/s)')
     parser.add_argument('--yaw-rate', type=float, default=0.0, help='yaw rate command (rad/s)')
     parser.add_argument('--gait', default='trot', choices=GAIT_NAMES, help='gait from t 0')
@@ -82,6 +85,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     out = Path(args.record)
+    if args.switch_at is None:
+        args.switch_at = round(SWITCH_FRACTION * args.duration, 3)
     try:
         if not 0.0 < args.switch_at < args.duration:
             raise ConfigError(f'--switch-at must be in (0, --duration = {args.duration:g}), '

@@ -112,6 +112,11 @@ def load_config(spec: str) -> TuneConfig:
     topics = raw.get('topics') or ()
     if not isinstance(topics, (list, tuple)) or not all(isinstance(t, str) for t in topics):
         raise ConfigError(f'topics: expected a list of topic names, got {topics!r}')
+    from .recorder import parse_topic
+    for topic in topics:
+        if parse_topic(topic)[1] is None:
+            raise ConfigError(f'topics: unknown topic {topic!r}: not in the stack contract '
+                              f'(srbmpc_ros/nodes/topics.py); give it as NAME:pkg/msg/Type')
     wall = _number(raw.get('wall_limit_s', 900.0), 'wall_limit_s')
     if wall <= 0:
         raise ConfigError(f'wall_limit_s must be > 0, got {wall}')

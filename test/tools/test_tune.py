@@ -68,6 +68,7 @@ def test_commanded_path_lateral_command_in_the_body_frame():
     ({'scenario': {'duration_s': 1.0, 'commands': [[0.0, 0.3, 0.0, 0.0]],
                    'gaits': [[2.0, 'stand']]}}, 'in [0, duration_s'),
     ({'extra': 1}, "unknown key(s) ['extra']"),
+    ({'topics': ['/joint_states', '/odom']}, "unknown topic '/odom'"),
 ])
 def test_bad_config_is_refused_with_the_reason(tmp_path, capsys, sections, reason):
     out = tmp_path / 'out'
