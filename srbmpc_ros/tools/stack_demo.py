@@ -1,8 +1,8 @@
-"""The node stack in PyBullet, headless, lock-step: a trot at 0.3 m/s, then what happened.
+"""The node stack in PyBullet, headless, lock-step, through real rclpy topics.
 
-`srbmpc_stack_demo [--robot panther] [--duration 6] [--vx 0.3] [--yaw-rate 0]`
-(or `python -m srbmpc_ros.tools.stack_demo`). Every node runs in this process through real
-rclpy topics (nodes.bringup); the sim publishes /clock and waits for each answer.
+`srbmpc_stack_demo` (or `python -m srbmpc_ros.tools.stack_demo`) runs the demo of
+tools/demo_stack.py. Every node runs in this process through real rclpy topics
+(nodes.bringup); the sim publishes /clock and waits for each answer.
 
 `run_stack(Scenario)` is the harness the closed-loop tests and the benchmark use: the
 Stack plus a probe node that publishes cmd_vel / gait switches / pushes at sim times (the
@@ -10,13 +10,16 @@ sim paused at each, so they land on the same step every run) and records
 ground_truth/odom and state_estimate. With `mode='realtime'` the same scenario runs with
 the sim paced by the wall clock at `real_time_factor` and every node in its own executor
 thread (bringup's realtime layout); only the pauses at the scheduled events stop it.
+With `record_dir` it also records every stack topic
+into a rosbag2 bag (tools/recorder.Recorder, in the same executor); `progress` is called
+with (sim s, wall s) while it runs. The demo itself (record, plot, summary) is
+tools/demo_stack.py; main() here runs it.
 """
-import argparse
 import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rclpy
@@ -26,6 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
+from ..errors import ConfigError
 from ..nodes import conversions as cv
 from ..nodes.bringup import Stack
 from ..nodes.node_base import RELIABLE, make_executor
@@ -50,7 +54,9 @@ class Scenario:
     latency: bool = False           # record imu/data -> joint_commands arrival times
     mode: str = 'lockstep'
     real_time_factor: float = 1.0   # realtime only
-    overrides: dict = field(default_factory=dict)    # {node name: [Parameter, ...]}
+    # {node name: [Parameter, ...]} for any node of the Stack, applied after the harness's
+    # own (sim start / stop_after_s, the first gait), so they win
+    overrides: Dict[str, List[Parameter]] = field(default_factory=dict)
 
 
 @dataclass
@@ -68,6 +74,7 @@ class Record:
     counters: dict
     latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     loop: dict = field(default_factory=dict)     # sim_node's LoopStats summary
+    recording: object = None        # tools/recorder.RecordingSummary with record_dir
 
 
 class Probe(Node):
@@ -114,12 +121,20 @@ def rpy_of(R: np.ndarray) -> np.ndarray:
                      np.arctan2(R[1, 0], R[0, 0])])
 
 
-def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
-    """Run the scenario through real rclpy topics (own context) and return the record."""
+def run_stack(scenario: Scenario, wall_limit_s: float = 900.0, *,
+              record_dir=None, record_topics: Optional[Sequence[str]] = None,
+              progress: Optional[Callable[[float, float], None]] = None,
+              progress_period_s: float = 5.0) -> Record:
+    """Run the scenario through real rclpy topics (own context) and return the record.
+
+    record_dir: a new folder for a rosbag2 bag of `record_topics` (default every stack
+    topic; Recorder raises ConfigError if the folder exists), matched before the sim steps
+    and closed at the end (Record.recording). progress(sim_s, wall_s): called every
+    progress_period_s wall seconds while the sim steps, and once at the end."""
     from ..nodes.bringup import ExecutorThread
     context = rclpy.Context()
     rclpy.init(context=context)
-    stack = None
+    stack = recorder = None
     threads = []
     try:
         sim = [Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9 if scenario.mode ==
@@ -130,10 +145,10 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
             sim.append(Parameter('real_time_factor', Parameter.Type.DOUBLE,
                                  float(scenario.real_time_factor)))
         gait0 = scenario.gaits[0][1]
-        overrides = {name: list(values) for name, values in scenario.overrides.items()}
-        overrides.setdefault('sim_node', []).extend(sim)
-        overrides.setdefault('gait_scheduler_node', []).append(
-            Parameter('gait', Parameter.Type.STRING, gait0))
+        overrides = {'sim_node': sim,
+                     'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, gait0)]}
+        for name, params in scenario.overrides.items():
+            overrides[name] = [*overrides.get(name, []), *params]
         stack = Stack('sim', scenario.robot, context=context, overrides=overrides,
                       mode=scenario.mode)
         probe = Probe(context, scenario.latency)
@@ -143,6 +158,13 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
             executor.add_node(node)
         threads = [ExecutorThread(group, scenario.executor, context).start()
                    for group in groups[1:]]
+        if record_dir is not None:
+            from .recorder import Recorder
+            recorder = Recorder(record_dir, record_topics, context=context,
+                                robot=scenario.robot)
+            executor.add_node(recorder)
+            recorder.start()
+            _await_recorder(recorder, [*stack.nodes, probe], executor)
         commands = sorted(scenario.commands)
         gaits = sorted(scenario.gaits)[1:]
         pushes = sorted(scenario.pushes, key=lambda x: x[0])
@@ -156,14 +178,19 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
         events = sorted({t for t, *_ in commands} | {t for t, _ in gaits}
                         | {t for t, _ in pushes} | {scenario.duration_s})
         start = time.monotonic()
+        next_report = start + progress_period_s
         for stop in events:
             sim_node.set_parameters([Parameter('stop_after_s', Parameter.Type.DOUBLE, stop)])
             if stack.wiring.mode == 'lockstep':
                 sim_node.advance()
             while sim_node.t_ns < cv.seconds_to_ns(stop) - sim_node.dt_ns // 2:
                 executor.spin_once(timeout_sec=0.05)
-                if time.monotonic() - start > wall_limit_s:
+                now = time.monotonic()
+                if now - start > wall_limit_s:
                     raise TimeoutError(f'stack run exceeded {wall_limit_s} s of wall time')
+                if progress is not None and now >= next_report:
+                    progress(sim_node.t_ns / 1e9, now - start)
+                    next_report = now + progress_period_s
             while commands and commands[0][0] <= stop + 1e-9:
                 _, vx, vy, wz = commands.pop(0)
                 _deliver(executor, probe.cmd, cv.twist_msg(vx, vy, wz),
@@ -171,7 +198,10 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
                          and stack.scheduler.command.vx == vx)
             while gaits and gaits[0][0] <= stop + 1e-9:
                 _, name = gaits.pop(0)
-                stack.scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING, name)])
+                result = stack.scheduler.set_parameters([Parameter('gait', Parameter.Type.STRING,
+                                                                   name)])[0]
+                if not result.successful:
+                    raise ConfigError(f'gait switch to {name!r} refused: {result.reason}')
             while pushes and pushes[0][0] <= stop + 1e-9:
                 _, force = pushes.pop(0)
                 count = sim_node.counters.get('pushes', 0)
@@ -179,18 +209,40 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0) -> Record:
                          lambda: len(sim_node._pushes) > 0 or
                          sim_node.counters.get('pushes', 0) > count)
         wall = time.monotonic() - start
+        if progress is not None:
+            progress(sim_node.t_ns / 1e9, wall)
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
         counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
         record = _record(probe, wall, counters)
         record.loop = sim_node.loop.summary()
+        if recorder is not None:
+            recorder.settle(executor)
+            record.recording = recorder.stop()
         return record
     finally:
         for thread in threads:
             thread.stop()
+        if recorder is not None:
+            recorder.destroy_node()      # closes the bag if the run failed
         if stack is not None:
             stack.destroy()
         rclpy.shutdown(context=context)
+
+
+def _await_recorder(recorder, nodes, executor, timeout_s: float = 10.0) -> None:
+    """Spin until the recorder has subscribed to (and matched) every recorded topic that
+    these nodes publish, so the bag holds the run from its first step."""
+    published = {pub.topic_name for node in nodes for pub in node.publishers}
+    wanted = [c for name, c in recorder.channels.items() if name in published]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if all(c.subscription is not None or c.skip for c in wanted) and recorder.ready():
+            return
+        executor.spin_once(timeout_sec=0.02)
+    missing = [c.fqn for c in wanted if c.subscription is None and not c.skip]
+    recorder.notes.append(f'recording started before every topic was matched '
+                          f'(not yet subscribed: {missing})')
 
 
 def _deliver(executor, publisher, msg, arrived, budget_s: float = 5.0) -> None:
@@ -264,33 +316,9 @@ def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None)
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--robot', default='panther')
-    parser.add_argument('--duration', type=float, default=6.0, help='sim seconds')
-    parser.add_argument('--vx', type=float, default=0.3, help='forward speed command (m/s)')
-    parser.add_argument('--yaw-rate', type=float, default=0.0, help='yaw rate command (rad/s)')
-    parser.add_argument('--gait', default='trot')
-    args = parser.parse_args(argv)
-    from ..core.robot import load_robot
-    height = load_robot(args.robot).nominal_height_m
-    print(f'stack demo: {args.robot} {args.gait} at {args.vx} m/s, {args.yaw_rate} rad/s for '
-          f'{args.duration} s (lock-step, PyBullet DIRECT)', flush=True)
-    record = run_stack(Scenario(robot=args.robot, duration_s=args.duration,
-                                commands=[(0.0, args.vx, 0.0, args.yaw_rate)],
-                                gaits=[(0.0, args.gait)]))
-    s = summary(record, height)
-    print(f"  simulated {s['sim_s']:.2f} s in {s['wall_s']:.1f} s wall "
-          f"(real-time factor {s['real_time_factor']:.2f})")
-    print(f"  distance {s['distance_m']:.3f} m, mean forward speed {s['mean_vx_mps']:.3f} m/s "
-          f"(command {args.vx}), mean yaw rate {s['mean_yaw_rate_radps']:.3f} rad/s")
-    print(f"  body height mean {s['height_mean_m']:.3f} m, min {s['height_min_m']:.3f} m "
-          f"(nominal {height}); max |roll|,|pitch| {s['max_roll_pitch_deg']:.1f} deg")
-    print(f"  falls: {'YES' if s['fell'] else 'none'}; lock-step timeouts: {s['timeouts']}; "
-          f"QP failures: {s['qp_failures']}; rejected messages: {s['rejected']}; "
-          f"safe stances: {s['safe_stance']}; damped steps: {s['damping']}")
-    print(f"  estimator: final horizontal error {s['estimator_final_xy_error_m']:.4f} m, "
-          f"velocity RMS error {s['estimator_velocity_rms_mps']:.4f} m/s")
-    return 1 if s['fell'] or s['timeouts'] else 0
+    """The demo: tools/demo_stack.main (record, plot, one-line summary)."""
+    from .demo_stack import main as demo_main
+    return demo_main(argv)
 
 
 if __name__ == '__main__':
