@@ -98,13 +98,6 @@ def recorded(tmp_path_factory):
             'published': published, 'summaries': summaries}
 
 
-def mpc_valueless_names():
-    """mpc_node parameters declared without a value (typed empty arrays)."""
-    from srbmpc_ros.nodes import parameters
-    return sorted(p.name for p in parameters.MPC
-                  if p.type == parameters.DOUBLES and not p.default)
-
-
 def _read(bag):
     from rosbags.rosbag2 import Reader
     with Reader(bag) as reader:
@@ -184,10 +177,10 @@ def test_parameters_robot_and_version_beside_the_bag(recorded):
     assert params['/gait_scheduler_node']['ros__parameters']['gait'] == 'bound'
     assert {'node': '/gait_scheduler_node', 'name': 'gait', 'value': 'bound'}.items() <= \
         recording['parameter_changes'][0].items()
-    # they are left out of parameters.yaml (no value to store) and listed
-    valueless = mpc_valueless_names()
-    assert sorted(recording['parameters_uninitialized'].get('/mpc_node', [])) == valueless
-    assert not set(valueless) & set(mpc)
+    # every parameter has a value (the nodes show the weights and gains in force), so the
+    # snapshot is complete: nothing is listed as uninitialized
+    assert not recording.get('parameters_uninitialized', {}).get('/mpc_node')
+    assert len(mpc['weights.stage.R']) == 3 and mpc['weights.stage.R'][0] > 0
     assert recorded['summaries'][0].parameters_missing == []
 
 
