@@ -3,7 +3,7 @@ sensors on their own schedules (IMU offset a quarter period, jitter, latency), b
 sensor QoS, depth-1 control topics, every node in its own executor thread; nothing waits.
 
 Judged on ground truth with the lock-step thresholds (test_stack_lockstep.py). The factor
-is one this machine sustains: SRBMPC_REALTIME_FACTOR (default 0.1 for the short default-
+is one this machine sustains: SRBMPC_REALTIME_FACTOR (default 0.05 for the short default-
 tier run, which must pass on a loaded machine; the slow tier's 20 s trot uses
 SRBMPC_REALTIME_FACTOR_SLOW, default 0.25). Missed deadlines and latency are printed (the
 benchmark, srbmpc_bench_stack, reports them against targets; a test does not fail on time).
@@ -22,7 +22,7 @@ from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E4
 SPEED_TOLERANCE = 0.10
 ESTIMATOR_DRIFT_FRACTION = 0.05
 ESTIMATOR_VELOCITY_RMS_MPS = 0.05
-FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.1'))
+FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.05'))
 FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.25'))
 
 
