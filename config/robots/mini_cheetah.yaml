@@ -59,7 +59,6 @@ joints:
   HR_hip_pitch: {order: 10, urdf_joint: abduct_hr_to_thigh_hr_j, axis_sign: -1, lower_rad: -2.0, upper_rad: 1.6, torque_limit_nm: 17.0, velocity_limit_radps: 40.0, command_kp: 40.0, command_kd: 1.0}
   HR_knee:      {order: 11, urdf_joint: thigh_hr_to_knee_hr_j,   axis_sign: -1, lower_rad: 0.4,  upper_rad: 2.7, torque_limit_nm: 26.0, velocity_limit_radps: 25.8, command_kp: 40.0, command_kd: 1.0}
 leg_controller:                    # chosen, as panther's scaled to the heavier robot
-  swing_apex_height_m: 0.07
   swing_kp_cartesian_npm: [500.0, 500.0, 500.0]
   swing_kd_cartesian_nspm: [10.0, 10.0, 10.0]
   swing_joint_kp: 10.0             # N m/rad

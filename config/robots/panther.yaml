@@ -64,8 +64,8 @@ joints:
 # Leg controller (chosen). Stance: tau = -J^T R^T f (core/leg_kinematics.stance_torques).
 # Swing: a Cartesian PD on the foot in the body frame, tau = J^T (kp (p_d - p) + kd (v_d - v))
 # plus the joint-space targets of the swing curve sent with the command (command_kp/kd apply).
+# The swing apex height belongs to the gait (config/gaits.yaml swing_height_m).
 leg_controller:
-  swing_apex_height_m: 0.05        # chosen: ~1/4 of the standing height
   swing_kp_cartesian_npm: [300.0, 300.0, 300.0]
   swing_kd_cartesian_nspm: [6.0, 6.0, 6.0]
   swing_joint_kp: 5.0              # N m/rad: joint targets of the swing curve (IK)

@@ -1,9 +1,13 @@
-"""Time-based periodic gaits: per-leg stance/swing with phase offsets (config/gaits.yaml).
+"""Gait presets (config/gaits.yaml): per-leg stance/swing with phase offsets, and what else
+belongs to a gait (MPC step and horizon, weights preset, swing height, foothold gain).
 
-Leg i is in stance when its phase phi_i(t) = (t / T + offset_i) mod 1 is below the duty
-factor stance_s / T, where T = stance_s + swing_s. The contact plan is a function of time;
-the MPC samples it at its own step (`contact_plan`).
+Leg i is in stance when its phase phi_i = (c - offset_i) mod 1 is below the duty factor
+stance_s / T, where T = stance_s + swing_s and c is the gait clock in cycles. `phase`,
+`contact`, `stance_progress` and `swing_progress` give that table for a clock running at
+c = t / T; core.gait_schedule runs the clock (its rate follows the commanded speed, and it
+hands legs over between gaits) and builds the contact plan from it.
 """
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,7 +22,11 @@ GAIT_NAMES = ('stand', 'trot', 'bound', 'pace', 'gallop', 'pronk', 'crawl')
 
 @dataclass(frozen=True)
 class Gait:
-    """A periodic gait. offsets: (4,) phase offsets in [0, 1), LEGS order."""
+    """A periodic gait. offsets: (4,) phase offsets in [0, 1), LEGS order; mpc_dt_s, horizon:
+    the MPC's step (s) and horizon (steps) for it; weights: the MPC weight preset
+    (config/weights/<name>.yaml); swing_height_m: swing apex above the higher end point;
+    foothold_gain: k of the foothold p_shoulder + k T_stance v_d + sqrt(z0 / g) (v - v_d);
+    options: the reference profile (vertical_reference, alpha_theta, horizontal_reference)."""
 
     name: str
     stance_s: float
@@ -39,39 +47,48 @@ class Gait:
     def duty(self) -> float:
         return self.stance_s / self.period_s if self.swing_s > 0 else 1.0
 
-    def phase(self, t: float) -> np.ndarray:
-        """(4,) phase in [0, 1) of each leg's cycle at time t (s); stance is [0, duty)."""
-        return np.mod(t / self.period_s - self.offsets, 1.0)
+    @property
+    def has_swing(self) -> bool:
+        """False for a stand (every leg in stance all the time)."""
+        return self.swing_s > 0.0
 
-    def contact(self, t: float) -> np.ndarray:
-        """(4,) bool: which legs are in stance at time t."""
-        if self.swing_s <= 0.0:
-            return np.ones(4, dtype=bool)
-        return self.phase(t) < self.duty - 1e-9
+    def phase(self, t):
+        """Phase in [0, 1) of each leg's cycle at time t (s) for the clock c = t / T: shape
+        (4,) for a scalar t, (M, 4) for M times; stance is [0, duty)."""
+        t = np.asarray(t, dtype=float)
+        return np.mod(t[..., None] / self.period_s - self.offsets, 1.0)
 
-    def contact_plan(self, t0: float, dt_s: float, steps: int) -> np.ndarray:
-        """(steps, 4) bool: contact over [t0 + k dt, t0 + (k+1) dt), sampled at the midpoint."""
-        times = t0 + (np.arange(steps) + 0.5) * dt_s
-        return np.array([self.contact(t) for t in times]).reshape(steps, 4)
+    def contact(self, t):
+        """Which legs are in stance at time(s) t: bool, shape as `phase`."""
+        phase = self.phase(t)
+        if not self.has_swing:
+            return np.ones(phase.shape, dtype=bool)
+        return phase < self.duty - 1e-9
 
-    def stance_progress(self, t: float) -> np.ndarray:
-        """(4,) fraction of the current stance elapsed (1 in swing)."""
+    def stance_progress(self, t):
+        """Fraction of the current stance elapsed (1 in swing), shape as `phase`."""
         phase = self.phase(t)
         return np.where(phase < self.duty, phase / max(self.duty, 1e-9), 1.0)
 
-    def swing_progress(self, t: float) -> np.ndarray:
-        """(4,) fraction of the current swing elapsed (0 in stance)."""
+    def swing_progress(self, t):
+        """Fraction of the current swing elapsed (0 in stance), shape as `phase`."""
         phase = self.phase(t)
         swing = 1.0 - self.duty
         return np.where(phase >= self.duty, (phase - self.duty) / max(swing, 1e-9), 0.0)
 
-    def time_to_touchdown(self, t: float) -> np.ndarray:
-        """(4,) seconds until each leg's next touchdown (0 for legs in stance)."""
-        phase = self.phase(t)
-        return np.where(phase >= self.duty, (1.0 - phase) * self.period_s, 0.0)
+
+_FIELDS = {'stance_s', 'swing_s', 'offsets', 'mpc_dt_s', 'horizon', 'weights',
+           'swing_height_m', 'foothold_gain', 'options'}
+_OPTIONS = {'vertical_reference', 'alpha_theta', 'horizontal_reference'}
 
 
 def _gait_from_dict(name: str, data: dict) -> Gait:
+    unknown = sorted(set(data) - _FIELDS)
+    if unknown:
+        raise ConfigError(f'gait {name!r}: unknown fields {unknown}; known: {sorted(_FIELDS)}')
+    unknown = sorted(set(data.get('options', {}) or {}) - _OPTIONS)
+    if unknown:
+        raise ConfigError(f'gait {name!r}: unknown options {unknown}; known: {sorted(_OPTIONS)}')
     try:
         offsets = np.array([float(data['offsets'][leg]) for leg in LEGS])
         gait = Gait(name=name, stance_s=float(data['stance_s']), swing_s=float(data['swing_s']),
@@ -83,25 +100,37 @@ def _gait_from_dict(name: str, data: dict) -> Gait:
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f'gait {name!r}: invalid or missing field ({err})') from err
     if gait.stance_s <= 0.0 or gait.swing_s < 0.0:
-        raise ConfigError(f'gait {name!r}: need stance_s > 0 and swing_s >= 0')
+        raise ConfigError(f'gait {name!r}: need stance_s > 0 and swing_s >= 0, got '
+                          f'{gait.stance_s}, {gait.swing_s}')
+    if not (0.0 <= gait.swing_height_m <= 0.5 and 0.0 <= gait.foothold_gain <= 2.0):
+        raise ConfigError(f'gait {name!r}: need swing_height_m in [0, 0.5] m and '
+                          f'foothold_gain in [0, 2], got {gait.swing_height_m}, '
+                          f'{gait.foothold_gain}')
+    if gait.horizon < 1 or not 1e-4 <= gait.mpc_dt_s <= 1.0:
+        raise ConfigError(f'gait {name!r}: need horizon >= 1 and mpc_dt_s in [1e-4, 1] s, '
+                          f'got {gait.horizon}, {gait.mpc_dt_s}')
     return gait
 
 
-def load_gaits(path=None) -> dict:
-    """All gait presets: {name: Gait} from config/gaits.yaml (or `path`)."""
-    path = path or config_path('gaits.yaml')
+@functools.lru_cache(maxsize=8)
+def _gait_table(path: str) -> dict:
     with open(path, encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
-    return {name: _gait_from_dict(name, entry) for name, entry in data['gaits'].items()}
+    if not isinstance(data, dict) or not isinstance(data.get('gaits'), dict):
+        raise ConfigError(f'{path}: expected a mapping with a `gaits` mapping')
+    return data['gaits']
+
+
+def load_gaits(path=None) -> dict:
+    """All gait presets: {name: Gait} from config/gaits.yaml (or `path`; read once)."""
+    table = _gait_table(str(path or config_path('gaits.yaml')))
+    return {name: _gait_from_dict(name, entry) for name, entry in table.items()}
 
 
 def load_gait(name: str, overrides: dict | None = None) -> Gait:
-    """One gait preset by name, optionally with fields overridden (e.g. stance_s)."""
-    gaits = load_gaits()
-    if name not in gaits:
-        raise ConfigError(f'unknown gait {name!r}; known gaits: {sorted(gaits)}')
-    if not overrides:
-        return gaits[name]
-    data = yaml.safe_load(open(config_path('gaits.yaml'), encoding='utf-8'))['gaits'][name]
-    data = {**data, **overrides}
-    return _gait_from_dict(name, data)
+    """One gait preset by name, optionally with fields overridden (e.g. stance_s). An
+    unknown name raises ConfigError naming the known gaits."""
+    table = _gait_table(str(config_path('gaits.yaml')))
+    if name not in table:
+        raise ConfigError(f'unknown gait {name!r}; known gaits: {sorted(table)}')
+    return _gait_from_dict(name, {**table[name], **(overrides or {})})

@@ -1,37 +1,75 @@
 """References from a commanded body velocity and height (Sec. III-A), and gait profiles.
 
 The planar reference is integrated from the start state and never reset from the measured
-state: p_d(t) = p_0 + int Rz(yaw_d) [vx, vy] dt, yaw_d(t) = yaw_0 + int yaw_rate dt,
-z_d = commanded height (+ the gait's vertical profile). For gaits with flight phases the
-vertical force reference comes from impulse scaling (Park, Wensing & Kim 2017): each leg's
-stance carries m g T / 4 of impulse per cycle with a half-sine profile; for the bound a pitch
-torque profile scaled by alpha_theta (our reading: a half-sine torque of peak
-alpha_theta I_yy pi / 2, nose-up in the front stance and nose-down in the hind stance, so the
-pitch rate changes by alpha_theta T_stance per stance) is integrated, like the vertical force,
-into periodic, zero-mean pitch and height profiles.
+state: p_d(t) = p_0 + int Rz(yaw_d) [vx, vy] dt, yaw_d(t) = yaw_0 + int yaw_rate dt. It
+follows the ground it is given (core.ground_plane.GroundPlane, estimated from the feet):
+z_d = the ground's height under (x_d, y_d) + the commanded height (+ the gait's vertical
+profile), R_d = the heading frame laid on the ground (x along the heading, z the ground
+normal) times the gait's pitch profile. On flat ground z_d = height and R_d = Rz(yaw_d).
+
+Gait profiles are read from the contact plan (each leg's own phase in its cycle: progress x
+duty in stance, duty + progress x (1 - duty) in swing), not from absolute time, so they
+follow the schedule through speed changes and gait switches. For gaits with flight phases
+the vertical force reference comes from impulse scaling (Park, Wensing & Kim 2017): each
+leg's stance carries m g T / 4 of impulse per cycle with a half-sine profile; for the bound a
+pitch torque profile scaled by alpha_theta (our reading: a half-sine torque of peak
+alpha_theta I_yy pi / 2 per leg pair, nose-up in the front stance and nose-down in the hind
+stance) is integrated, like the vertical force, into periodic, zero-mean pitch and height
+profiles. The integrals are linear, so they are tabulated per leg and summed over the legs.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import so3
+from .contact_plan import NS_PER_S, ContactPlan, PlanSamples
 from .gait import Gait
+from .ground_plane import GroundPlane
 from .mpc import MpcReference
 from .robot import RobotModel
 
 
 @dataclass(frozen=True)
 class Command:
-    """Commanded body velocity: vx, vy in the heading frame (m/s), yaw rate (rad/s), height."""
+    """Commanded body velocity: vx, vy in the heading frame (m/s), yaw rate (rad/s), and the
+    body height above the ground under the robot (m; None: the robot's nominal height)."""
 
     vx: float = 0.0
     vy: float = 0.0
     yaw_rate: float = 0.0
-    height_m: float = 0.2
+    height_m: float | None = None
+
+    def for_robot(self, robot: RobotModel) -> 'Command':
+        """This command with the height filled in from the robot when it is None."""
+        if self.height_m is not None:
+            return self
+        return replace(self, height_m=robot.nominal_height_m)
+
+
+def ground_heading_frames(yaws: np.ndarray, normal_world: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) rotations whose x axis is the heading (cos yaw, sin yaw, 0) laid on the
+    plane of `normal_world` and whose z axis is that normal (Rz(yaw) on flat ground)."""
+    n = np.asarray(normal_world, dtype=float)
+    n = n / np.linalg.norm(n)
+    yaws = np.atleast_1d(np.asarray(yaws, dtype=float))
+    h = np.column_stack([np.cos(yaws), np.sin(yaws), np.zeros_like(yaws)])
+    x = h - (h @ n)[:, None] * n
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.column_stack([n[1] * x[:, 2] - n[2] * x[:, 1], n[2] * x[:, 0] - n[0] * x[:, 2],
+                         n[0] * x[:, 1] - n[1] * x[:, 0]])
+    return np.stack([x, y, np.broadcast_to(n, x.shape)], axis=2)
+
+
+def rotations_y(angles: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) Ry(angle) for each angle (rad)."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((len(c), 3, 3))
+    out[:, 0, 0], out[:, 0, 2], out[:, 1, 1], out[:, 2, 0], out[:, 2, 2] = c, s, 1.0, -s, c
+    return out
 
 
 class GaitProfile:
-    """Periodic vertical force, height and pitch profiles of a gait, tabulated over a period.
+    """Periodic vertical force, height and pitch profiles of a gait, tabulated per leg over
+    the leg's own cycle phase.
 
     mode 'static': weight split over the stance feet, flat height and pitch.
     mode 'impulse': half-sine vertical impulses (and, for alpha_theta > 0, the pitch profile);
@@ -43,40 +81,25 @@ class GaitProfile:
                  horizontal: bool = False, resolution_s: float = 5e-4):
         self.gait, self.robot, self.mode = gait, robot, mode
         self.alpha_theta = alpha_theta
+        self.horizontal = horizontal
+        if mode != 'impulse':
+            return
         T = gait.period_s
-        self._times = np.arange(0.0, T, resolution_s)
-        steps = len(self._times)
+        steps = len(np.arange(0.0, T, resolution_s))
         dt = T / steps
-        fz = np.zeros((steps, 4))
-        pitch_torque = np.zeros(steps)
-        if mode == 'impulse':
-            for k, t in enumerate(self._times):
-                contact = gait.contact(t)
-                s = gait.stance_progress(t)
-                peak = robot.weight_n * T / 4.0 * np.pi / (2.0 * gait.stance_s)
-                fz[k] = np.where(contact, peak * np.sin(np.pi * s), 0.0)
-                if alpha_theta > 0.0:
-                    front = contact[0] or contact[1]
-                    hind = contact[2] or contact[3]
-                    shape = alpha_theta * robot.inertia_body[1, 1] * np.pi / 2.0
-                    if front and not hind:
-                        pitch_torque[k] = -shape * np.sin(np.pi * s[0])
-                    elif hind and not front:
-                        pitch_torque[k] = shape * np.sin(np.pi * s[2])
-            self._fz = fz
-            # horizontal force making the stance wrench match the pitch torque profile:
-            # tau_y = -h f_x - x f_z per foot (foot at (x, ., -h) from the CoM)
-            count = np.maximum(fz.astype(bool).sum(axis=1, keepdims=True), 1)
-            x_feet = robot.nominal_feet_body[:, 0]
-            h = robot.nominal_height_m
-            self._fx = np.where(fz > 0.0, -(pitch_torque[:, None] / count + x_feet * fz) / h,
-                                0.0) if horizontal else np.zeros_like(fz)
-            self._z, self._zdot = self._periodic_integral(fz.sum(axis=1) / robot.mass_kg
-                                                          - robot.gravity_mps2, dt)
-            self._pitch, self._pitch_rate = self._periodic_integral(
-                pitch_torque / robot.inertia_body[1, 1], dt)
-        else:
-            self._fz = None
+        phase = np.arange(steps) / steps
+        stance = phase < gait.duty - 1e-9
+        s = phase / gait.duty
+        peak = robot.weight_n * T / 4.0 * np.pi / (2.0 * gait.stance_s)
+        self._fz = np.where(stance, peak * np.sin(np.pi * s), 0.0)
+        self._z, self._zdot = self._periodic_integral(
+            self._fz / robot.mass_kg - robot.gravity_mps2 / 4.0, dt)
+        # per-leg share of the pair's pitch torque; sign: front legs nose-up (-), hind (+)
+        shape = alpha_theta * robot.inertia_body[1, 1] * np.pi / 2.0
+        self._tau = np.where(stance, 0.5 * shape * np.sin(np.pi * s), 0.0)
+        self._sign = np.where(robot.nominal_feet_body[:, 0] > 0.0, -1.0, 1.0)
+        self._pitch, self._pitch_rate = self._periodic_integral(
+            self._tau / robot.inertia_body[1, 1], dt)
 
     @staticmethod
     def _periodic_integral(acceleration, dt):
@@ -87,36 +110,51 @@ class GaitProfile:
         position = np.cumsum(velocity) * dt
         return position - position.mean(), velocity
 
-    def _lookup(self, table, t):
-        index = np.floor(np.mod(np.asarray(t), self.gait.period_s) / self.gait.period_s
-                         * len(self._times)).astype(int) % len(self._times)
+    def leg_phase(self, samples: PlanSamples) -> np.ndarray:
+        """(M, 4) each leg's phase in [0, 1) of its cycle (0 touchdown, duty lift-off)."""
+        duty = self.gait.duty
+        return np.where(samples.stance, samples.progress * duty,
+                        duty + samples.progress * (1.0 - duty)) % 1.0
+
+    def _lookup(self, table, samples):
+        index = np.floor(self.leg_phase(samples) * len(table)).astype(int) % len(table)
         return table[index]
 
-    def vertical_forces(self, times, contact) -> np.ndarray:
-        """(len(times), 4) reference normal forces (N)."""
-        contact = np.asarray(contact, dtype=bool)
-        if self._fz is None:
+    def vertical_forces(self, samples: PlanSamples) -> np.ndarray:
+        """(M, 4) reference normal forces (N)."""
+        contact = np.asarray(samples.stance, dtype=bool)
+        if self.mode != 'impulse':
             count = np.maximum(contact.sum(axis=1, keepdims=True), 1)
             return np.where(contact, self.robot.weight_n / count, 0.0)
-        return np.where(contact, self._lookup(self._fz, times), 0.0)
+        return np.where(contact, self._lookup(self._fz, samples), 0.0)
 
-    def horizontal_forces(self, times, contact) -> np.ndarray:
-        """(len(times), 4) reference forward forces (N, heading frame)."""
-        if self._fz is None:
-            return np.zeros((len(times), 4))
-        return np.where(np.asarray(contact, dtype=bool), self._lookup(self._fx, times), 0.0)
+    def horizontal_forces(self, samples: PlanSamples) -> np.ndarray:
+        """(M, 4) reference forward forces (N, heading frame): with `horizontal`, the forces
+        that make each stance wrench produce the pitch torque profile (foot at (x, ., -h)
+        from the CoM: tau_y = -h f_x - x f_z per foot)."""
+        contact = np.asarray(samples.stance, dtype=bool)
+        if self.mode != 'impulse' or not self.horizontal:
+            return np.zeros(contact.shape)
+        fz = self.vertical_forces(samples)
+        torque = (self._sign * self._lookup(self._tau, samples)).sum(axis=1, keepdims=True)
+        count = np.maximum(contact.sum(axis=1, keepdims=True), 1)
+        x_feet = self.robot.nominal_feet_body[:, 0]
+        return np.where(contact, -(torque / count + x_feet * fz) / self.robot.nominal_height_m,
+                        0.0)
 
-    def height_offset(self, times):
-        """(z offset m, z rate m/s) at the given times."""
-        if self._fz is None:
-            return np.zeros(len(times)), np.zeros(len(times))
-        return self._lookup(self._z, times), self._lookup(self._zdot, times)
+    def height_offset(self, samples: PlanSamples):
+        """(z offset m, z rate m/s), each (M,)."""
+        if self.mode != 'impulse':
+            return np.zeros(len(samples.stance)), np.zeros(len(samples.stance))
+        return (self._lookup(self._z, samples).sum(axis=1),
+                self._lookup(self._zdot, samples).sum(axis=1))
 
-    def pitch(self, times):
-        """(pitch rad, pitch rate rad/s) at the given times; positive pitch is nose down."""
-        if self._fz is None:
-            return np.zeros(len(times)), np.zeros(len(times))
-        return self._lookup(self._pitch, times), self._lookup(self._pitch_rate, times)
+    def pitch(self, samples: PlanSamples):
+        """(pitch rad, pitch rate rad/s), each (M,); positive pitch is nose down."""
+        if self.mode != 'impulse' or self.alpha_theta <= 0.0:
+            return np.zeros(len(samples.stance)), np.zeros(len(samples.stance))
+        return ((self._sign * self._lookup(self._pitch, samples)).sum(axis=1),
+                (self._sign * self._lookup(self._pitch_rate, samples)).sum(axis=1))
 
 
 class VelocityReference:
@@ -156,9 +194,12 @@ class VelocityReference:
         c, s = np.cos(self._yaw), np.sin(self._yaw)
         return np.array([c * command.vx - s * command.vy, s * command.vx + c * command.vy, 0.0])
 
-    def sample(self, t: float, command: Command, taus: np.ndarray):
-        """Reference (p, v, R, w) at times t + taus (taus >= 0), the command held constant.
-        Call advance(t, command) first. Shapes: (K, 3), (K, 3), (K, 3, 3), (K, 3)."""
+    def sample(self, t: float, command: Command, taus: np.ndarray, plan: ContactPlan,
+               ground: GroundPlane):
+        """Reference (p, v, R, w) at times t + taus (taus >= 0), the command held constant
+        (its height filled in), the plan read at those times (held past its end), on
+        `ground`. Call advance(t, command) first. Shapes: (K, 3), (K, 3), (K, 3, 3), (K, 3)."""
+        command = command.for_robot(self.robot)
         tau = np.asarray(taus, dtype=float)
         yaw = self._yaw + command.yaw_rate * tau
         if abs(command.yaw_rate) > 1e-9:
@@ -172,28 +213,37 @@ class VelocityReference:
             c, s = np.cos(self._yaw), np.sin(self._yaw)
             dx = tau * (c * command.vx - s * command.vy)
             dy = tau * (s * command.vx + c * command.vy)
-        times = t + tau
-        z_off, z_rate = self.profile.height_offset(times)
-        pitch, pitch_rate = self.profile.pitch(times)
-        p = np.column_stack([self._xy[0] + dx, self._xy[1] + dy, command.height_m + z_off])
-        v = np.column_stack([np.cos(yaw) * command.vx - np.sin(yaw) * command.vy,
-                             np.sin(yaw) * command.vx + np.cos(yaw) * command.vy, z_rate])
-        R = np.array([so3.rot_z(a) @ so3.rot_y(b) for a, b in zip(yaw, pitch)])
-        # body rate of R = Rz(yaw) Ry(pitch): w = Ry^T [0, 0, yaw_rate] + [0, pitch_rate, 0]
-        w = np.column_stack([-np.sin(pitch) * command.yaw_rate, pitch_rate,
-                             np.cos(pitch) * command.yaw_rate])
+        samples = plan.sample(int(round(t * NS_PER_S)) + np.round(tau * NS_PER_S), clamp=True)
+        z_off, z_rate = self.profile.height_offset(samples)
+        pitch, pitch_rate = self.profile.pitch(samples)
+        xy = np.column_stack([self._xy[0] + dx, self._xy[1] + dy])
+        vxy = np.column_stack([np.cos(yaw) * command.vx - np.sin(yaw) * command.vy,
+                               np.sin(yaw) * command.vx + np.cos(yaw) * command.vy])
+        gradient = np.array([ground.slope_x, ground.slope_y])
+        p = np.column_stack([xy, ground.heights_at(xy) + command.height_m + z_off])
+        v = np.column_stack([vxy, vxy @ gradient + z_rate])
+        R = ground_heading_frames(yaw, ground.normal_world)
+        if np.any(pitch != 0.0):
+            R = R @ rotations_y(pitch)
+        # body rate of R = A(yaw) Ry(pitch) (A: the ground heading frame), the yaw rate about
+        # the world vertical: w = Ry^T A^T [0, 0, yaw_rate] + [0, pitch_rate, 0]
+        up = np.einsum('kji,j->ki', R, np.array([0.0, 0.0, command.yaw_rate]))
+        w = up + np.column_stack([np.zeros_like(pitch_rate), pitch_rate,
+                                  np.zeros_like(pitch_rate)])
         return p, v, R, w
 
     def preview(self, t: float, command: Command, dt_s: float, horizon: int,
-                contact: np.ndarray) -> MpcReference:
-        """Reference at t + k dt (states k = 1..N) and forces over steps 0..N-1, assuming the
-        command stays constant over the horizon. Call advance(t, command) first."""
-        p, v, R, w = self.sample(t, command, np.arange(1, horizon + 1) * dt_s)
-        force_times = t + (np.arange(horizon) + 0.5) * dt_s
-        fz = self.profile.vertical_forces(force_times, contact)
-        fx = self.profile.horizontal_forces(force_times, contact)
+                plan: ContactPlan, ground: GroundPlane):
+        """(MpcReference, contact (N, 4) bool): states at t + k dt (k = 1..N), forces and
+        contact over the steps 0..N-1 read from the plan at their midpoints, the command held
+        constant over the horizon. Call advance(t, command) first."""
+        p, v, R, w = self.sample(t, command, np.arange(1, horizon + 1) * dt_s, plan, ground)
+        samples = plan.sample(plan.step_times_ns(int(round(t * NS_PER_S)), dt_s, horizon),
+                              clamp=True)
+        fz = self.profile.vertical_forces(samples)
+        fx = self.profile.horizontal_forces(samples)
         u = np.zeros((horizon, 4, 3))
         u[:, :, 0] = np.cos(self._yaw) * fx
         u[:, :, 1] = np.sin(self._yaw) * fx
         u[:, :, 2] = fz
-        return MpcReference(p, v, R, w, u.reshape(horizon, 12))
+        return MpcReference(p, v, R, w, u.reshape(horizon, 12)), samples.stance

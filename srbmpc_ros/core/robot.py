@@ -10,6 +10,9 @@ from ..resources import config_path, load_yaml
 from .legs import LEGS
 
 DEFAULT_ROBOT = 'panther'
+#: Default foothold limit as a fraction of the leg's horizontal reach at nominal height (the
+#: rest is the margin to a straight knee): panther 0.75 x 0.196 m = 0.147 m.
+FOOTHOLD_REACH_FRACTION = 0.75
 
 
 @dataclass(frozen=True)
@@ -17,8 +20,10 @@ class RobotModel:
     """Single-rigid-body parameters of a robot (SI units, body frame x forward, y left, z up).
 
     hip_positions_body / nominal_feet_body: shape (4, 3), rows in LEGS order, relative to the
-    CoM in the body frame. `description` keeps the whole YAML for the sections later layers
-    read (joints, limits, gains).
+    CoM in the body frame. foothold_limit_m: the largest horizontal foothold offset from the
+    shoulder (m; the description's `foothold_limit_m`, else FOOTHOLD_REACH_FRACTION of the
+    leg's horizontal reach at nominal height, see `leg_reach_m`). `description` keeps the
+    whole YAML for the sections later layers read (joints, limits, gains).
     """
 
     name: str
@@ -29,6 +34,7 @@ class RobotModel:
     nominal_feet_body: np.ndarray
     link_lengths_m: dict
     gravity_mps2: float = 9.81
+    foothold_limit_m: float = 0.15
     description: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -81,12 +87,28 @@ def robot_from_dict(data: dict, source: str = '<dict>') -> RobotModel:
     links = data['link_lengths_m']
     if not isinstance(links, dict) or not all(float(v) >= 0.0 for v in links.values()):
         raise ConfigError(f'{source}: link_lengths_m must map link names to lengths >= 0')
+    hips = _legs_table(data['hip_positions_m'], 'hip_positions_m', source)
+    if 'foothold_limit_m' in data:
+        limit = float(data['foothold_limit_m'])
+    else:
+        limit = FOOTHOLD_REACH_FRACTION * leg_reach_m(links, height + float(hips[:, 2].mean()))
+    if not limit > 0.0:
+        raise ConfigError(f'{source}: foothold_limit_m must be > 0 (or the legs must reach '
+                          f'below the hips at nominal height), got {limit}')
     return RobotModel(
         name=str(data['name']), mass_kg=mass, inertia_body=inertia, nominal_height_m=height,
-        hip_positions_body=_legs_table(data['hip_positions_m'], 'hip_positions_m', source),
+        hip_positions_body=hips,
         nominal_feet_body=_legs_table(data['nominal_feet_m'], 'nominal_feet_m', source),
         link_lengths_m={k: float(v) for k, v in links.items()},
-        gravity_mps2=float(data.get('gravity_mps2', 9.81)), description=data)
+        gravity_mps2=float(data.get('gravity_mps2', 9.81)), foothold_limit_m=limit,
+        description=data)
+
+
+def leg_reach_m(link_lengths_m: dict, hip_height_m: float) -> float:
+    """Horizontal reach (m) of a straight thigh + shank from a hip hip_height_m above the
+    ground: sqrt((thigh + shank)^2 - h^2), 0 if the leg cannot reach the ground."""
+    length = float(link_lengths_m.get('thigh', 0.0)) + float(link_lengths_m.get('shank', 0.0))
+    return float(np.sqrt(max(length ** 2 - hip_height_m ** 2, 0.0)))
 
 
 def robot_file(name_or_path: str) -> Path:

@@ -71,3 +71,26 @@ def load_weights(name_or_path: str) -> MpcWeights:
         raise ConfigError(f'unknown weights preset {name_or_path!r}; known: {known}')
     with open(path, encoding='utf-8') as stream:
         return weights_from_dict(yaml.safe_load(stream), path.stem)
+
+
+def weights_with_overrides(weights: MpcWeights, overrides: dict) -> MpcWeights:
+    """`weights` with terms replaced: keys 'stage.<term>', 'terminal.<term>' (term p, v, R,
+    w) or 'input', values 3 numbers (or one). Empty values are skipped (the preset's value
+    stays). Raises ConfigError naming a bad key or value."""
+    out = weights
+    for key, value in (overrides or {}).items():
+        if value is None or (np.ndim(value) > 0 and len(value) == 0):
+            continue
+        parts = str(key).split('.')
+        if parts == ['input']:
+            inputs = _three(value, 'input')
+            if np.any(inputs <= 0):
+                raise ConfigError(f'input weights must be > 0 (strictly convex QP), got '
+                                  f'{value!r}')
+            out = replace(out, input=inputs)
+        elif len(parts) == 2 and parts[0] in ('stage', 'terminal') and parts[1] in _TERMS:
+            out = out.with_term(parts[1], value, terminal=parts[0] == 'terminal')
+        else:
+            raise ConfigError(f'unknown weight {key!r}; expected stage.<term>, '
+                              f'terminal.<term> (term one of {_TERMS}) or input')
+    return out

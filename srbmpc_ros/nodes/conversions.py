@@ -43,7 +43,7 @@ from ..core.legs import LEGS, NUM_LEGS
 from ..core.reference import Command
 from ..core.state_estimator import ImuReading
 from ..errors import MessageError
-from .contact_plan import ContactPlan
+from ..core.contact_plan import ContactPlan
 
 NS_PER_S = 1_000_000_000
 ODOM_FRAME = 'odom'

@@ -2,9 +2,9 @@
 
 Ticks on state estimates: at the first estimate stamped at or after the due time it
 publishes the contact plan (the gait sampled every plan_step_s over plan_horizon_s, naming
-the gait) and the footholds (core.foothold_plan), both stamped with the estimate's stamp.
-The `gait` parameter switches the gait at run time; the switch reaches the other nodes
-through the plan.
+the gait) and the footholds, both from core.gait_scheduler and stamped with the estimate's
+stamp. The `gait` parameter switches the gait at run time (the scheduler hands the legs over
+at lift-off / touchdown); the switch reaches the other nodes through the plan.
 """
 import time
 
@@ -13,15 +13,14 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.foothold_plan import plan_footholds
 from ..core.footholds import Ground
 from ..core.gait import load_gait
+from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
-from .contact_plan import sample_gait
 from .node_base import RELIABLE, StackNode, run
 
 
@@ -32,10 +31,10 @@ class GaitSchedulerNode(StackNode):
         super().__init__('gait_scheduler_node', **kwargs)
         p = self.params
         self.robot = load_robot(p['robot'])
-        self.gait = load_gait(p['gait'])
         self.ground = Ground(p['slope_rad'])
-        self.step_ns = cv.seconds_to_ns(p['plan_step_s'])
-        self.points = max(2, int(round(p['plan_horizon_s'] / p['plan_step_s'])))
+        self.scheduler = GaitScheduler(self.robot, load_gait(p['gait']), p['plan_step_s'],
+                                       p['plan_horizon_s'])
+        self.step_ns = self.scheduler.step_ns
         self.command = Command(height_m=self.robot.nominal_height_m)
         self._command_wall = None
         self._due = None
@@ -56,10 +55,9 @@ class GaitSchedulerNode(StackNode):
                 if reason:
                     return SetParametersResult(successful=False, reason=reason)
                 try:
-                    gait = load_gait(change.value)
+                    self.scheduler.request_gait(change.value)
                 except ConfigError as err:
                     return SetParametersResult(successful=False, reason=str(err))
-                self.gait = gait
                 self.count('gait_switches')
             elif change.name in self.params:
                 self.params[change.name] = change.value
@@ -86,10 +84,12 @@ class GaitSchedulerNode(StackNode):
             return
         if self._due is not None and t < self._due:
             return
-        plan = sample_gait(self.gait, t, self.step_ns, self.points)
-        points = plan_footholds(self.robot, self.gait, self.ground, t / cv.NS_PER_S,
-                                state.p_world, state.v_world, state.R_world_body,
-                                self._current_command())
+        if self._last is None:
+            self.scheduler.reset(t / cv.NS_PER_S)
+        out = self.scheduler.update(t / cv.NS_PER_S, SchedulerInputs(
+            state.p_world, state.v_world, state.R_world_body, self._current_command(),
+            self.ground))
+        plan, points = out.plan, out.footholds_world
         plan_msg, footholds_msg = cv.contact_plan_msg(plan), cv.footholds_msg(t, points)
         self._last = (t, plan_msg, footholds_msg)
         self._due = t + self.step_ns
@@ -99,7 +99,7 @@ class GaitSchedulerNode(StackNode):
         self.pub_plan.publish(plan_msg)
 
     def diagnostic_values(self) -> dict:
-        return {'gait': self.gait.name}
+        return {'gait': self.scheduler.gait.name}
 
 
 def main(args=None) -> int:

@@ -7,6 +7,7 @@ stamped t, the plan (and its footholds) and the GRFs due by t. Silent or stale u
 (GRFs, estimate or plan older than their timeouts) -> joint damping.
 """
 import time
+from dataclasses import replace
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -14,9 +15,11 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.gait import load_gait
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
 from ..core.leg_kinematics import LegKinematics, joint_names, joint_table
 from ..core.robot import load_robot
+from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
@@ -40,6 +43,7 @@ class LegControllerNode(StackNode):
         self.plans = PeriodicInput()
         self.grfs = PeriodicInput()
         self._last = None               # (stamp, command msg)
+        self._gait = None               # the gait whose swing height the legs use
         self._blocked_since = None
         self.counters.update(commands=0, damping=0)
         self.pub = self.create_publisher(JointState, 'joint_commands', RELIABLE)
@@ -138,6 +142,7 @@ class LegControllerNode(StackNode):
             effort = self.controller.damping(joints.qd_radps, p['damping_kd'])
             self.controller.reset(t / cv.NS_PER_S)
         else:
+            self._use_gait(plan.gait)
             contact = plan.at(t)
             k = min((t - grf.t_ns) // grf.step_ns, grf.forces_world.shape[0] - 1)
             effort = self.controller.update(t / cv.NS_PER_S, LegInputs(
@@ -149,6 +154,18 @@ class LegControllerNode(StackNode):
         self._last = (t, msg)
         self.count('commands')
         self.pub.publish(msg)
+
+    def _use_gait(self, name: str) -> None:
+        """The swing apex height of the gait the plan names (config/gaits.yaml)."""
+        if name == self._gait:
+            return
+        try:
+            height = load_gait(name).swing_height_m
+        except ConfigError as err:
+            self.reject('contact_plan', err)
+            return
+        self.controller.gains = replace(self.controller.gains, swing_apex_height_m=height)
+        self._gait = name
 
     def watchdog(self) -> None:
         if self._blocked_since is not None and \

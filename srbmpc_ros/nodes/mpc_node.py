@@ -1,7 +1,9 @@
 """mpc_node: the core MPC (core.locomotion.GaitMpc) at its own step and horizon.
 
 Subscribes state_estimate, joint_states (the stance feet from leg kinematics),
-contact_plan (the gait it names, sampled at the MPC step), cmd_vel; publishes grf (the
+contact_plan (the gait it names, read at the MPC's step midpoints) and footholds (the swing
+legs' lever arms; core.gait_scheduler), cmd_vel; the ground plane through the feet
+(core.ground_plane) gives the friction cones and the height reference; publishes grf (the
 forces over the horizon, world frame, stamped with the estimate's stamp; the next tick is
 one MPC step later) and diagnostics (status, solve time, iterations, QP failures).
 A missing or stale plan or estimate gives a safe stance: m g / 4 upwards on every foot.
@@ -10,16 +12,18 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PoseArray, Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.footholds import Ground
+from dataclasses import replace
+
 from ..core.gait import load_gait
+from ..core.ground_plane import GroundPlaneEstimator
 from ..core.leg_kinematics import LegKinematics, joint_names
-from ..core.locomotion import GaitMpc
+from ..core.locomotion import GaitMpc, GaitMpcConfig, LocomotionInputs
 from ..core.mpc import MpcSettings
 from ..core.reference import Command
 from ..core.robot import load_robot
@@ -50,8 +54,10 @@ class MpcNode(StackNode):
         for key, value in p.items():
             if key.startswith('weights.') and value:
                 self.weights = self._with_weight(self.weights, key, value)
-        self.core = GaitMpc(self.robot, load_gait('trot'), self.weights, self.settings,
-                            Ground(mu=p['mu']))
+        self.core = GaitMpc(self.robot, load_gait('trot'), GaitMpcConfig(
+            self.settings, p['horizon'], p['dt_s'], self.weights))
+        self.ground = None                # GroundPlaneEstimator, from the first feet
+        self._footholds = {}
         self.step_ns = cv.seconds_to_ns(p['dt_s'])
         self.lockstep = p['lockstep']
         self.command = Command(height_m=self._height())
@@ -71,6 +77,8 @@ class MpcNode(StackNode):
                                  self.guarded('joint_states', self.on_joints), RELIABLE)
         self.create_subscription(JointTrajectory, 'contact_plan',
                                  self.guarded('contact_plan', self.on_plan), RELIABLE)
+        self.create_subscription(PoseArray, 'footholds',
+                                 self.guarded('footholds', self.on_footholds), RELIABLE)
         self.create_subscription(Twist, 'cmd_vel', self.guarded('cmd_vel', self.on_cmd_vel),
                                  RELIABLE)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -84,7 +92,6 @@ class MpcNode(StackNode):
     def _with_weight(weights, key, value):
         parts = key.split('.')
         if parts == ['weights', 'input']:
-            from dataclasses import replace
             array = np.asarray(value, dtype=float)
             if array.shape != (3,) or np.any(array < 0) or not np.all(np.isfinite(array)):
                 raise ConfigError(f'{key} must be 3 finite values >= 0, got {list(value)}')
@@ -104,7 +111,7 @@ class MpcNode(StackNode):
                 self.params[change.name] = change.value
         if weights is not self.weights:
             self.weights = weights
-            self.core.mpc.set_weights(weights)
+            self.core.configure(replace(self.core.config, weights=weights))
         self.command = Command(self.command.vx, self.command.vy, self.command.yaw_rate,
                                self._height())
         return SetParametersResult(successful=True)
@@ -116,6 +123,13 @@ class MpcNode(StackNode):
     def on_plan(self, msg: JointTrajectory) -> None:
         plan = cv.contact_plan_from_msg(msg)
         self.plans.add(plan.t_ns, plan.step_ns, plan)
+        self.process()
+
+    def on_footholds(self, msg: PoseArray) -> None:
+        t_ns, points = cv.footholds_from_msg(msg)
+        self._footholds[t_ns] = points
+        if len(self._footholds) > 50:
+            del self._footholds[min(self._footholds)]
         self.process()
 
     def on_joints(self, msg: JointState) -> None:
@@ -175,18 +189,19 @@ class MpcNode(StackNode):
         plan = self.plans.at(t_ns)
         stale_plan = plan is None or t_ns - plan.t_ns > cv.seconds_to_ns(
             self.params['plan_timeout_s'])
+        if not stale_plan and plan.gait != self.core.gait.name:
+            try:
+                self.core.set_gait(load_gait(plan.gait))
+                self.count('gait_switches')
+            except ConfigError as err:
+                self.reject('contact_plan', err)
+                stale_plan = True
         if stale_plan or joints is None or self._estimate_is_stale(t_ns):
             self.count('safe_stance')
             self.warn_throttled('safe', 'stale or missing estimate, contact plan or joint '
                                 'states: safe stance')
             forces = self._safe_forces()
         else:
-            if plan.gait != self.core.gait.name:
-                try:
-                    self.core.set_gait(load_gait(plan.gait))
-                    self.count('gait_switches')
-                except ConfigError as err:
-                    self.reject('contact_plan', err)
             state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
                                    estimate.w_body)
             if not self._reset:
@@ -194,7 +209,17 @@ class MpcNode(StackNode):
                 self._reset = True
             feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
                 estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
-            out = self.core.update(t_ns / cv.NS_PER_S, state, feet, self.command)
+            contact = plan.at(t_ns).contact if t_ns < plan.t_ns + plan.horizon_ns \
+                else plan.stance[-1]
+            if self.ground is None:
+                self.ground = GroundPlaneEstimator(feet)
+            ground = self.ground.update(t_ns / cv.NS_PER_S, feet, contact)
+            footholds = self._footholds.get(plan.t_ns)
+            if footholds is None:         # the scheduler's footholds did not come: the feet
+                self.count('no_footholds')
+                footholds = feet
+            out = self.core.update(t_ns / cv.NS_PER_S, LocomotionInputs(
+                state, feet, self.command, plan, footholds, ground))
             self.last_output = out
             self.count('ticks')
             if out.mpc.failed:

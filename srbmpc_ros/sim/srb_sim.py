@@ -12,6 +12,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..core import so3
+from ..core.contact_plan import NS_PER_S
 from ..core.robot import RobotModel, load_robot
 from ..core.srb_dynamics import R_VEC, RigidBodyState, continuous_dynamics
 from .scenario import Scenario
@@ -56,28 +57,32 @@ def _external(t, disturbances):
 
 
 def run(scenario: Scenario) -> SimResult:
-    """Run a scenario to its end (or until the robot falls)."""
+    """Run a scenario to its end (or until the robot falls). The MPC step may change during
+    the run (a gait switch): each tick lasts the controller's dt_s at its start."""
     start_wall = time.perf_counter()
     robot = load_robot(scenario.robot)
     controller = make_controller(scenario, robot)
     state = controller.initial_state() if hasattr(controller, 'initial_state') else \
-        scenario.initial_state(robot.nominal_height_m)
+        scenario.initial_state(robot)
     controller.reset(0.0, state)
     x = state.to_vector()
     feet = controller.initial_feet(state) if hasattr(controller, 'initial_feet') else \
-        np.array([controller.ground.project(f) for f in
-                  state.p_world + robot.nominal_feet_body @ state.R_world_body.T])
+        scenario.initial_feet(robot, state, controller.ground)
     in_stance = np.ones(4, dtype=bool)
-    dt = controller.dt_s
-    ticks = int(round(scenario.duration_s / dt))
+    end_ns = int(round(scenario.duration_s * NS_PER_S))
     rows = {key: [] for key in ('t', 'x', 'u', 'c', 'rp', 'rv', 'rR', 'rw', 'status', 'ms')}
     tick_records = []
     cuts = sorted({d.t_s for d in scenario.disturbances}
                   | {d.t_s + d.duration_s for d in scenario.disturbances})
     fell = False
-    for k in range(ticks):
-        t0, t1 = k * dt, (k + 1) * dt
+    t_ns = 0
+    while t_ns < end_ns:
+        t0 = t_ns / NS_PER_S
         state = RigidBodyState.from_vector(x)
+        if hasattr(controller, 'prepare'):
+            controller.prepare(t0, state)
+        next_ns = min(t_ns + int(round(controller.dt_s * NS_PER_S)), end_ns)
+        t1, last = next_ns / NS_PER_S, next_ns == end_ns
         contact = controller.contact(t0)
         for leg in np.nonzero(contact & ~in_stance)[0]:
             feet[leg] = controller.touchdown_point(t0, state, leg)
@@ -85,6 +90,7 @@ def run(scenario: Scenario) -> SimResult:
         tick = controller.tick(t0, state, feet)
         forces = np.where(contact[:, None], tick.forces_world, 0.0).ravel()
         tick_records.append((t0, tick.status, tick.solve_ms))
+        t_ns = next_ns
 
         def rhs(t, y):
             xdot = continuous_dynamics(y, forces, feet, robot)
@@ -98,7 +104,7 @@ def run(scenario: Scenario) -> SimResult:
         edges = [t0] + [c for c in cuts if t0 < c < t1] + [t1]
         row_times = np.arange(int(np.ceil(t0 / ROW_DT_S - 1e-9)),
                               int(np.ceil(t1 / ROW_DT_S - 1e-9))) * ROW_DT_S
-        if k == ticks - 1:
+        if last:
             row_times = np.append(row_times, t1)
         samples = np.empty((len(row_times), 18))
         for a, b in zip(edges[:-1], edges[1:]):

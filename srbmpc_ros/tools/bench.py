@@ -54,9 +54,8 @@ def _ensure_single_threaded_blas(argv) -> None:
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
 
-from ..core.footholds import Ground  # noqa: E402
 from ..core.gait import load_gait  # noqa: E402
-from ..core.locomotion import GaitMpc, mpc_settings_for  # noqa: E402
+from ..core.locomotion import GaitMpc, GaitMpcConfig, mpc_settings_for  # noqa: E402
 from ..core.mpc import MpcController, MpcSettings, _structural_masks  # noqa: E402
 from ..core.qp_problem import M, SparseMpcQp  # noqa: E402
 from ..core.robot import load_robot  # noqa: E402
@@ -74,7 +73,7 @@ except ImportError:  # pragma: no cover
 # -- operating points ---------------------------------------------------------------------------
 @dataclasses.dataclass
 class Recording:
-    """A closed-loop run: per MPC tick (t, state, feet_world, command) as GaitMpc saw them."""
+    """A closed-loop run: per MPC tick (t, LocomotionInputs) as GaitMpc saw them."""
 
     scenario: object
     records: list
@@ -86,9 +85,9 @@ def record_closed_loop(name: str, **overrides) -> Recording:
     records = []
     original = GaitMpc.update
 
-    def hook(self, t, state, feet_world, command):
-        records.append((t, state, np.array(feet_world, dtype=float), command))
-        return original(self, t, state, feet_world, command)
+    def hook(self, t, inputs):
+        records.append((t, inputs))
+        return original(self, t, inputs)
 
     GaitMpc.update = hook
     try:
@@ -119,14 +118,15 @@ def mpc_inputs(recording: Recording, horizon: int, formulation: str,
     settings = mpc_settings_for(gait, horizon=horizon, dt_s=sc.mpc_dt_s,
                                 formulation=formulation, vecr_variant=sc.vecr_variant,
                                 mu=sc.mu, fz_max_factor=sc.fz_max_factor)
-    core = GaitMpc(robot, gait, sc.weights, settings, Ground(sc.slope_rad, sc.mu))
+    core = GaitMpc(robot, gait, GaitMpcConfig(settings, settings.horizon, settings.dt_s,
+                                              sc.weights))
     records = recording.records[:count]
-    core.reset(0.0, records[0][1])
+    core.reset(0.0, records[0][1].state)
     ticks = []
     core.mpc.update = lambda t, inputs: ticks.append((t, inputs))
-    for t, state, feet, command in records:
-        core.update(t, state, feet, command)
-    return Segment(sc.name, robot, settings, sc.weights, ticks)
+    for t, inputs in records:
+        core.update(t, inputs)
+    return Segment(sc.name, robot, settings, core.weights, ticks)
 
 
 # -- controllers --------------------------------------------------------------------------------

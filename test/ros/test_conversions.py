@@ -12,7 +12,7 @@ from srbmpc_ros.core.leg_kinematics import joint_names  # noqa: E402
 from srbmpc_ros.core.state_estimator import ImuReading  # noqa: E402
 from srbmpc_ros.errors import MessageError  # noqa: E402
 from srbmpc_ros.nodes import conversions as cv  # noqa: E402
-from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+from srbmpc_ros.core.gait_schedule import sample_gait  # noqa: E402
 
 RNG = np.random.default_rng(4)
 NAMES = joint_names()

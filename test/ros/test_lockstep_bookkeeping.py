@@ -7,7 +7,7 @@ pytestmark = pytest.mark.ros
 
 from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.errors import MessageError  # noqa: E402
-from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+from srbmpc_ros.core.gait_schedule import sample_gait  # noqa: E402
 from srbmpc_ros.nodes.lockstep import PeriodicInput  # noqa: E402
 
 MS = 1_000_000

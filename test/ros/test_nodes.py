@@ -20,7 +20,7 @@ from srbmpc_ros.core.leg_kinematics import joint_names, nominal_joint_angles  # 
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
 from srbmpc_ros.nodes import conversions as cv  # noqa: E402
 from srbmpc_ros.nodes import parameters  # noqa: E402
-from srbmpc_ros.nodes.contact_plan import sample_gait  # noqa: E402
+from srbmpc_ros.core.gait_schedule import sample_gait  # noqa: E402
 from srbmpc_ros.nodes.gait_scheduler_node import GaitSchedulerNode  # noqa: E402
 from srbmpc_ros.nodes.leg_controller_node import LegControllerNode  # noqa: E402
 from srbmpc_ros.nodes.mpc_node import MpcNode  # noqa: E402

@@ -1,13 +1,9 @@
-"""core.leg_controller and core.foothold_plan: stance law, swing start, limits, no NaN."""
+"""core.leg_controller: stance law, swing start, limits, no NaN."""
 import numpy as np
 
-from srbmpc_ros.core.foothold_plan import plan_footholds
-from srbmpc_ros.core.footholds import Ground
-from srbmpc_ros.core.gait import load_gait
 from srbmpc_ros.core.leg_controller import LegController, LegControllerGains, LegInputs
 from srbmpc_ros.core.leg_kinematics import (LegKinematics, joint_table, nominal_joint_angles,
                                             stance_torques)
-from srbmpc_ros.core.reference import Command
 from srbmpc_ros.core.robot import load_robot
 
 ROBOT = load_robot('panther')
@@ -44,13 +40,3 @@ def test_swing_at_lift_off_holds_the_foot_and_limits_hold():
                   footholds=np.full((4, 3), 5.0))
     tau = controller.update(0.01, far)
     assert np.all(np.abs(tau) <= LIMITS + 1e-12) and np.all(np.isfinite(tau))
-
-
-def test_footholds_lead_the_hips_along_the_command():
-    gait = load_gait('trot')
-    points = plan_footholds(ROBOT, gait, Ground(), 0.45, P0, np.array([0.3, 0, 0]), np.eye(3),
-                            Command(vx=0.3, height_m=0.2))
-    assert np.all(points[:, 2] == 0.0)
-    hips = ROBOT.hip_positions_body[:, 0]
-    swing = ~gait.contact(0.45)
-    assert np.all(points[swing, 0] > hips[swing])

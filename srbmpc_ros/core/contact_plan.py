@@ -1,0 +1,110 @@
+"""The contact plan: which legs are in stance over the coming horizon (pure numpy).
+
+A plan stamped t_ns samples the schedule at t_ns + k step_ns (k = 0..K-1): per point and leg
+the stance flag, the progress through the current stance or swing in [0, 1] and that
+stance's or swing's duration (s). The gait scheduler (core.gait_scheduler) builds it; the
+MPC, the state estimator and the leg controller read it. On the ROS side it travels as the
+`contact_plan` message (nodes.conversions).
+
+Reading a plan between its points (`sample`, `at`): the point before t with its progress
+advanced; a stance or swing that ends before the next point hands over to that point's.
+This is exact as long as at most one stance/swing boundary lies between two points.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MessageError
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Contact at one time: contact (4,) bool; swing_progress (4,) in [0, 1] (0 in stance);
+    swing_duration_s (4,) (the current or next swing's duration, s)."""
+
+    contact: np.ndarray
+    swing_progress: np.ndarray
+    swing_duration_s: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlanSamples:
+    """The plan read at M times: stance (M, 4) bool, progress (M, 4) in [0, 1] through the
+    current stance or swing, duration_s (M, 4) of that stance or swing (s)."""
+
+    stance: np.ndarray
+    progress: np.ndarray
+    duration_s: np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactPlan:
+    """t_ns stamp; gait preset name; step_ns between points; stance (K, 4) bool; progress
+    (K, 4) in [0, 1]; duration_s (K, 4) > 0."""
+
+    t_ns: int
+    gait: str
+    step_ns: int
+    stance: np.ndarray
+    progress: np.ndarray
+    duration_s: np.ndarray
+
+    @property
+    def next_plan_ns(self) -> int:
+        """When the scheduler publishes the next plan."""
+        return self.t_ns + self.step_ns
+
+    @property
+    def horizon_ns(self) -> int:
+        return self.step_ns * self.stance.shape[0]
+
+    def sample(self, times_ns, clamp: bool = False) -> PlanSamples:
+        """The plan at the given times (ns, any shape (M,)). Times outside [t_ns, end) raise
+        MessageError unless clamp, which holds the plan's first / last instant."""
+        times = np.atleast_1d(np.asarray(times_ns, dtype=np.int64))
+        offset = times - self.t_ns
+        if clamp:
+            offset = np.clip(offset, 0, self.horizon_ns - 1)
+        elif np.any(offset < 0) or np.any(offset >= self.horizon_ns):
+            raise MessageError(f'time {times.min()}..{times.max()} ns is outside the plan '
+                               f'[{self.t_ns}, {self.t_ns + self.horizon_ns}) ns')
+        k = offset // self.step_ns
+        into_s = ((offset - k * self.step_ns) / NS_PER_S)[:, None]
+        stance = self.stance[k].copy()
+        duration = self.duration_s[k].copy()
+        progress = self.progress[k] + into_s / duration
+        ended = (progress >= 1.0 - 1e-9) & (k + 1 < self.stance.shape[0])[:, None]
+        if np.any(ended):
+            nxt = np.minimum(k + 1, self.stance.shape[0] - 1)
+            left_s = np.broadcast_to(self.step_ns / NS_PER_S - into_s, ended.shape)
+            stance[ended] = self.stance[nxt][ended]
+            duration[ended] = self.duration_s[nxt][ended]
+            progress[ended] = self.progress[nxt][ended] - left_s[ended] / duration[ended]
+        return PlanSamples(stance, np.clip(progress, 0.0, 1.0), duration)
+
+    def at(self, t_ns: int) -> ContactState:
+        """Contact at t_ns in [t_ns of the plan, end of the plan); raises MessageError
+        outside it."""
+        s = self.sample([t_ns])
+        stance = s.stance[0]
+        swing_progress = np.where(stance, 0.0, s.progress[0])
+        swing_duration = np.where(stance, self.next_swing_s(), s.duration_s[0])
+        return ContactState(stance, swing_progress, swing_duration)
+
+    def next_swing_s(self) -> np.ndarray:
+        """(4,) the first swing duration in the plan per leg (a stand: 1 s, never used)."""
+        swing = ~self.stance
+        first = np.argmax(swing, axis=0)
+        found = swing.any(axis=0)
+        return np.where(found, self.duration_s[first, np.arange(self.stance.shape[1])], 1.0)
+
+    def step_times_ns(self, t_ns: int, dt_s: float, steps: int) -> np.ndarray:
+        """(steps,) midpoints t + (j + 1/2) dt of an MPC's steps (ns)."""
+        return int(t_ns) + np.round((np.arange(steps) + 0.5) * dt_s * NS_PER_S).astype(np.int64)
+
+    def contact_sequence(self, t_ns: int, dt_s: float, steps: int) -> np.ndarray:
+        """(steps, 4) bool contact over [t + j dt, t + (j+1) dt), sampled at the midpoints
+        (the MPC's contact plan); beyond the plan the last point holds."""
+        return self.sample(self.step_times_ns(t_ns, dt_s, steps), clamp=True).stance

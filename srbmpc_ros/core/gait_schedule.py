@@ -1,0 +1,231 @@
+"""The contact schedule: per-leg stance and swing on a gait clock, gait switches leg by leg.
+
+A gait (core.gait) is a table of phases; the schedule runs its clock c(t) (cycles) and keeps
+for every leg its current stance or swing. The rules, the same in a steady gait and during
+a switch:
+- a swing is committed when it starts: it lasts until the touchdown of the gait's clock
+  that follows the lift-off, and nothing changes that afterwards (a swinging leg is never
+  put into stance mid-swing, nor its swing stretched);
+- a stance ends at the first lift-off of the active gait's clock at or after its floor,
+  floor = touchdown + min_stance_fraction x the gait's stance (a stand has no lift-off);
+- a switch never shortens a stance: each stance leg's floor becomes the lift-off the old
+  gait had announced (from a stand: the switch time + start_lead_s), so stance can only be
+  extended, and swinging legs finish their swing; after that every leg follows the new
+  gait's clock. The new clock's phase is the candidate (a leg's next lift-off or touchdown
+  taken as the new gait's) after which the legs join the new gait soonest.
+Rate: the clock runs at 1 / (T scale), scale in (0, 1] given at each update (the scheduler
+shortens the cycle when the stride would outgrow the legs' reach at the commanded speed).
+Times are integer nanoseconds.
+"""
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import ConfigError
+from .contact_plan import NS_PER_S, ContactPlan
+from .gait import Gait
+from .legs import NUM_LEGS
+
+
+@dataclass(frozen=True)
+class _Clock:
+    """c(t) = cycles + (t - t_ns) / period_ns."""
+
+    t_ns: int
+    cycles: float
+    period_ns: float
+
+    def at(self, t_ns: int) -> float:
+        return self.cycles + (t_ns - self.t_ns) / self.period_ns
+
+    def next_time(self, phase: float, not_before_ns: int) -> int:
+        """The first time >= not_before_ns at which c(t) = phase (mod 1)."""
+        n = math.ceil(self.at(not_before_ns) - phase - 1e-9)
+        t = self.t_ns + (phase + n - self.cycles) * self.period_ns
+        return max(int(round(t)), int(not_before_ns))
+
+
+@dataclass(frozen=True)
+class _Leg:
+    """One leg's current stance or swing: start; a swing's committed end; a stance's floor
+    (earliest lift-off)."""
+
+    stance: bool
+    start_ns: int
+    end_ns: int | None = None
+    floor_ns: int = 0
+
+
+class ContactSchedule:
+    """Per-leg stance/swing of a gait and its switches. reset(t_ns), advance(t_ns, scale),
+    switch(t_ns, gait), plan(t_ns, step_ns, points) -> ContactPlan."""
+
+    def __init__(self, gait: Gait, min_stance_fraction: float = 0.5,
+                 start_lead_s: float = 0.1) -> None:
+        if not 0.0 < min_stance_fraction < 1.0:
+            raise ConfigError(f'min_stance_fraction must be in (0, 1), got '
+                              f'{min_stance_fraction!r}')
+        if not 0.0 <= start_lead_s <= 5.0:
+            raise ConfigError(f'start_lead_s must be in [0, 5] s, got {start_lead_s!r}')
+        self.min_stance_fraction = float(min_stance_fraction)
+        self.start_lead_ns = int(round(start_lead_s * NS_PER_S))
+        self.reset(0, gait)
+
+    # -- state ------------------------------------------------------------------------------
+    def reset(self, t_ns: int, gait: Gait | None = None, origin_ns: int = 0) -> None:
+        """Every leg where the gait's table puts it at t_ns for the clock c = (t - origin) / T
+        (origin 0: the table of absolute time, as core.gait defines it)."""
+        self.gait = gait or self.gait
+        self.scale = 1.0
+        t_ns = int(t_ns)
+        period = self.gait.period_s * NS_PER_S
+        self.clock = _Clock(t_ns, (t_ns - origin_ns) / period, period)
+        self.legs = []
+        for i in range(NUM_LEGS):
+            if not self.gait.has_swing:
+                self.legs.append(_Leg(True, int(origin_ns)))
+                continue
+            phase = (self.clock.cycles - self.gait.offsets[i]) % 1.0
+            if phase < self.gait.duty - 1e-9:
+                start = int(round(t_ns - phase * period))
+                self.legs.append(_Leg(True, start, None, start + self._min_stance_ns()))
+            else:
+                start = int(round(t_ns - (phase - self.gait.duty) * period))
+                self.legs.append(_Leg(False, start, int(round(t_ns + (1.0 - phase) * period))))
+        self.t_ns = t_ns
+
+    def _min_stance_ns(self) -> int:
+        return int(round(self.min_stance_fraction * self.gait.stance_s * self.scale * NS_PER_S))
+
+    def _stance_end(self, leg: int, state: _Leg) -> int | None:
+        if not self.gait.has_swing:
+            return None
+        return self.clock.next_time(self.gait.duty + self.gait.offsets[leg], state.floor_ns)
+
+    def _end(self, leg: int, state: _Leg) -> int | None:
+        return self._stance_end(leg, state) if state.stance else state.end_ns
+
+    def _successor(self, leg: int, state: _Leg, at_ns: int) -> _Leg:
+        """The swing or stance that starts when `state` ends at at_ns."""
+        if state.stance:
+            touchdown = self.clock.next_time(self.gait.offsets[leg], at_ns + 1)
+            return _Leg(False, at_ns, touchdown)
+        return _Leg(True, at_ns, None, at_ns + self._min_stance_ns())
+
+    def advance(self, t_ns: int, scale: float = 1.0) -> None:
+        """Move to t_ns (>= the last time): legs whose stance or swing ended move on; then
+        the clock runs at 1 / (T scale) from t_ns."""
+        t_ns = int(t_ns)
+        if t_ns < self.t_ns:
+            raise ConfigError(f'schedule time went back: {t_ns} < {self.t_ns} ns')
+        if not 0.0 < scale <= 1.0:
+            raise ConfigError(f'cycle scale must be in (0, 1], got {scale!r}')
+        for i, state in enumerate(self.legs):
+            end = self._end(i, state)
+            while end is not None and end <= t_ns:
+                state = self._successor(i, state, end)
+                end = self._end(i, state)
+            self.legs[i] = state
+        self.t_ns = t_ns
+        if scale != self.scale:
+            self.clock = _Clock(t_ns, self.clock.at(t_ns), self.gait.period_s * scale * NS_PER_S)
+            self.scale = scale
+            # a faster clock may put a lift-off before now: it happens now at the earliest
+            self.legs = [replace(s, floor_ns=max(s.floor_ns, t_ns)) if s.stance else s
+                         for s in self.legs]
+
+    def switch(self, t_ns: int, gait: Gait, scale: float | None = None) -> None:
+        """Hand the legs over to `gait` from t_ns (call advance(t_ns) first), its cycle
+        scaled by `scale` (default: the current one). No stance is shortened and no swing
+        changed; see the module docstring."""
+        t_ns = int(t_ns)
+        if t_ns != self.t_ns:
+            raise ConfigError(f'switch at {t_ns} ns but the schedule is at {self.t_ns} ns')
+        floors = []
+        for i, state in enumerate(self.legs):
+            if state.stance:
+                planned = self._stance_end(i, state)
+                floors.append(max(state.floor_ns, t_ns + self.start_lead_ns
+                                  if planned is None else planned))
+            else:
+                floors.append(None)
+        self.legs = [replace(s, floor_ns=f) if s.stance else s for s, f in zip(self.legs, floors)]
+        self.gait = gait
+        if scale is not None:
+            if not 0.0 < scale <= 1.0:
+                raise ConfigError(f'cycle scale must be in (0, 1], got {scale!r}')
+            self.scale = float(scale)
+        period = gait.period_s * self.scale * NS_PER_S
+        if not gait.has_swing:
+            self.clock = _Clock(t_ns, 0.0, period)
+            return
+        candidates = []
+        for i, state in enumerate(self.legs):
+            anchor = state.floor_ns if state.stance else state.end_ns
+            phase = gait.duty + gait.offsets[i] if state.stance else gait.offsets[i]
+            candidates.append(_Clock(t_ns, phase - (anchor - t_ns) / period, period))
+        self.clock = min(candidates, key=lambda clock: self._join_cost(clock))
+
+    def _join_cost(self, clock: _Clock) -> int:
+        """Sum over the legs of the time until each leg's first lift-off on `clock`."""
+        cost = 0
+        for i, state in enumerate(self.legs):
+            floor = state.floor_ns if state.stance else state.end_ns + self._min_stance_ns()
+            cost += clock.next_time(self.gait.duty + self.gait.offsets[i], floor) - self.t_ns
+        return cost
+
+    # -- outputs ----------------------------------------------------------------------------
+    def segments(self, leg: int, until_ns: int) -> list:
+        """[(stance, start_ns, end_ns or None)] of `leg` from its current one until one
+        reaches until_ns (None: a stance with no end)."""
+        state, out = self.legs[leg], []
+        while True:
+            end = self._end(leg, state)
+            out.append((state.stance, state.start_ns, end))
+            if end is None or end >= until_ns:
+                return out
+            state = self._successor(leg, state, end)
+
+    def next_touchdown_ns(self) -> np.ndarray:
+        """(4,) each leg's next touchdown (a stance leg: after its coming swing); -1 if it
+        has none (a stand)."""
+        out = np.full(NUM_LEGS, -1, dtype=np.int64)
+        for i, state in enumerate(self.legs):
+            end = self._end(i, state)
+            if end is None:
+                continue
+            out[i] = end if not state.stance else self._successor(i, state, end).end_ns
+        return out
+
+    def plan(self, t_ns: int, step_ns: int, points: int) -> ContactPlan:
+        """The contact plan from t_ns (the schedule's time): `points` samples step_ns apart."""
+        if int(t_ns) != self.t_ns:
+            raise ConfigError(f'plan at {t_ns} ns but the schedule is at {self.t_ns} ns')
+        times = self.t_ns + np.arange(points, dtype=np.int64) * int(step_ns)
+        stance = np.empty((points, NUM_LEGS), dtype=bool)
+        progress = np.empty((points, NUM_LEGS))
+        duration = np.empty((points, NUM_LEGS))
+        open_ns = self.gait.stance_s * NS_PER_S       # progress period of a stance with no end
+        for i in range(NUM_LEGS):
+            segs = self.segments(i, int(times[-1]) + 1)
+            ends = np.array([np.iinfo(np.int64).max if e is None else e for _, _, e in segs])
+            k = np.searchsorted(ends, times, side='right')
+            flags = np.array([s for s, _, _ in segs])[k]
+            starts = np.array([b for _, b, _ in segs], dtype=np.int64)[k]
+            closed = np.array([e is not None for _, _, e in segs])[k]
+            length = np.where(closed, ends[k] - starts, open_ns).astype(float)
+            elapsed = (times - starts).astype(float)
+            stance[:, i] = flags
+            progress[:, i] = np.where(closed, elapsed / length, np.mod(elapsed / open_ns, 1.0))
+            duration[:, i] = length / NS_PER_S
+        return ContactPlan(self.t_ns, self.gait.name, int(step_ns), stance,
+                           np.clip(progress, 0.0, 1.0), duration)
+
+
+def sample_gait(gait: Gait, t_ns: int, step_ns: int, points: int) -> ContactPlan:
+    """The steady plan of `gait` on the clock of absolute time (c = t / T): `points`
+    samples step_ns apart from t_ns."""
+    schedule = ContactSchedule(gait)
+    schedule.reset(int(t_ns))
+    return schedule.plan(int(t_ns), step_ns, points)
