@@ -3,7 +3,11 @@
 The one foothold model of the stack (core.gait_scheduler uses it; the MPC and the legs both
 take the scheduler's footholds). A leg's shoulder is the point above its nominal foothold at
 hip height (`nominal_feet_m` x, y; `hip_positions_m` z): the hip itself would narrow the
-stance by twice the ab/ad offset (12 cm on the Mini Cheetah).
+stance by twice the ab/ad offset (12 cm on the Mini Cheetah). The four are moved together
+so that their centre lies under the CoM: then the support line of each trot diagonal passes
+below the CoM. The Mini Cheetah of pybullet_data has its CoM 1.3 cm left of its body's centre
+line; with the feet about the uncentred shoulders it trots leaning 1 deg and 2 cm off its
+line (0.2 cm and 0.2 deg centred).
 
 Grounds answer height_at(x, y) (m), normal_at(x, y) (unit, world) and project(point): the
 simulator's `Ground` (a ramp) and the estimated `core.ground_plane.GroundPlane`.
@@ -42,8 +46,10 @@ class Ground:
 
 
 def shoulders_body(robot) -> np.ndarray:
-    """(4, 3) shoulders in the body frame: nominal foothold x, y at hip height."""
+    """(4, 3) shoulders in the body frame: nominal foothold x, y, moved together so that
+    their centre is at the CoM's x, y, at hip height."""
     points = np.array(robot.nominal_feet_body, dtype=float)
+    points[:, :2] -= points[:, :2].mean(axis=0)
     points[:, 2] = robot.hip_positions_body[:, 2]
     return points
 
