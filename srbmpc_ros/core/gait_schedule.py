@@ -11,12 +11,15 @@ a switch:
 - a switch never shortens a stance: each stance leg's floor becomes the lift-off the old
   gait had announced (from a stand: the switch time + start_lead_s), so stance can only be
   extended, and swinging legs finish their swing; after that every leg follows the new
-  gait's clock. The new clock's phase is the candidate (a leg's next lift-off or touchdown
-  taken as the new gait's) after which the legs join the new gait soonest.
+  gait's clock. The new clock's phase is one of the candidates (a leg's next lift-off or
+  touchdown taken as the new gait's), the switch time the request or one of the next
+  events within a cycle: the pair after which the legs join the new gait soonest without
+  standing long on a contact pattern that does not hold the body (transition_cost).
 Rate: the clock runs at 1 / (T scale), scale in (0, 1] given at each update (the scheduler
 shortens the cycle when the stride would outgrow the legs' reach at the commanded speed).
 Times are integer nanoseconds.
 """
+import copy
 import math
 from dataclasses import dataclass, replace
 
@@ -26,6 +29,28 @@ from ..errors import ConfigError
 from .contact_plan import NS_PER_S, ContactPlan
 from .gait import Gait
 from .legs import NUM_LEGS
+
+
+#: Weight of the time spent on a contact pattern that does not hold the body, against the
+#: time the legs take to join the new gait (transition_cost).
+UNSUPPORTED_WEIGHT = 10.0
+_DIAGONALS = (np.array([True, False, False, True]), np.array([False, True, True, False]))
+
+
+def _holds(pattern: np.ndarray) -> np.ndarray:
+    """(M,) whether each (M, 4) stance pattern holds the body: 3 or 4 legs, or a diagonal."""
+    count = pattern.sum(axis=1)
+    diagonal = np.zeros(len(pattern), dtype=bool)
+    for pair in _DIAGONALS:
+        diagonal |= np.all(pattern == pair, axis=1)
+    return (count >= 3) | diagonal
+
+
+def _in_table(pattern: np.ndarray, gait: Gait) -> np.ndarray:
+    """(M,) whether each (M, 4) stance pattern occurs in the gait's own table."""
+    table = np.unique(gait.contact(np.linspace(0.0, gait.period_s, 200, endpoint=False)),
+                      axis=0)
+    return np.any(np.all(pattern[:, None, :] == table[None, :, :], axis=2), axis=1)
 
 
 @dataclass(frozen=True)
@@ -135,10 +160,12 @@ class ContactSchedule:
             self.legs = [replace(s, floor_ns=max(s.floor_ns, t_ns)) if s.stance else s
                          for s in self.legs]
 
-    def switch(self, t_ns: int, gait: Gait, scale: float | None = None) -> None:
+    def switch(self, t_ns: int, gait: Gait, scale: float | None = None,
+               clock: _Clock | None = None) -> None:
         """Hand the legs over to `gait` from t_ns (call advance(t_ns) first), its cycle
-        scaled by `scale` (default: the current one). No stance is shortened and no swing
-        changed; see the module docstring."""
+        scaled by `scale` (default: the current one), on `clock` (default: the candidate
+        with the least transition_cost). No stance is shortened and no swing changed; see
+        the module docstring."""
         t_ns = int(t_ns)
         if t_ns != self.t_ns:
             raise ConfigError(f'switch at {t_ns} ns but the schedule is at {self.t_ns} ns')
@@ -160,20 +187,62 @@ class ContactSchedule:
         if not gait.has_swing:
             self.clock = _Clock(t_ns, 0.0, period)
             return
+        if clock is not None:
+            self.clock = clock
+            return
         candidates = []
         for i, state in enumerate(self.legs):
             anchor = state.floor_ns if state.stance else state.end_ns
             phase = gait.duty + gait.offsets[i] if state.stance else gait.offsets[i]
             candidates.append(_Clock(t_ns, phase - (anchor - t_ns) / period, period))
-        self.clock = min(candidates, key=lambda clock: self._join_cost(clock))
+        self.clock = min(candidates, key=lambda c: self.transition_cost(t_ns, c))
 
-    def _join_cost(self, clock: _Clock) -> int:
-        """Sum over the legs of the time until each leg's first lift-off on `clock`."""
-        cost = 0
-        for i, state in enumerate(self.legs):
-            floor = state.floor_ns if state.stance else state.end_ns + self._min_stance_ns()
-            cost += clock.next_time(self.gait.duty + self.gait.offsets[i], floor) - self.t_ns
-        return cost
+    def transition_cost(self, since_ns: int, clock: _Clock | None = None) -> float:
+        """Cost (s) of the handover in progress on `clock` (default: the current one): the
+        time from since_ns until each leg's first lift-off on the clock, summed over the
+        legs, plus UNSUPPORTED_WEIGHT x the time with a contact pattern that neither holds
+        the body (3 or 4 legs, or a diagonal pair) nor belongs to the gait's own table."""
+        saved, self.clock = self.clock, clock or self.clock
+        try:
+            joins = []
+            for i, state in enumerate(self.legs):
+                floor = state.floor_ns if state.stance else \
+                    state.end_ns + self._min_stance_ns()
+                joins.append(self.clock.next_time(self.gait.duty + self.gait.offsets[i], floor))
+            end = max(joins)
+            times = np.arange(self.t_ns, end, int(5e6), dtype=np.int64)
+            pattern = np.zeros((len(times), NUM_LEGS), dtype=bool)
+            for i in range(NUM_LEGS):
+                segs = self.segments(i, end)
+                ends = np.array([np.iinfo(np.int64).max if e is None else e for _, _, e in segs])
+                pattern[:, i] = np.array([f for f, _, _ in segs])[
+                    np.searchsorted(ends, times, side='right')]
+        finally:
+            self.clock = saved
+        bad = ~_holds(pattern) & ~_in_table(pattern, self.gait)
+        return (sum(joins) - NUM_LEGS * since_ns) / NS_PER_S + \
+            UNSUPPORTED_WEIGHT * bad.sum() * 5e-3
+
+    def best_switch_ns(self, t_ns: int, gait: Gait, scale: float | None = None) -> int:
+        """When to switch to `gait` (t_ns or one of the next events of the legs within one
+        cycle of the current gait): the time whose handover costs least (transition_cost,
+        from t_ns). A stand switches at once."""
+        if not self.gait.has_swing:
+            return int(t_ns)
+        horizon = t_ns + int(self.gait.period_s * self.scale * NS_PER_S)
+        times = {int(t_ns)}
+        for i in range(NUM_LEGS):
+            times.update(e for _, _, e in self.segments(i, horizon)
+                         if e is not None and t_ns < e <= horizon)
+        best = None
+        for t_sw in sorted(times):
+            trial = copy.deepcopy(self)
+            trial.advance(t_sw, trial.scale)
+            trial.switch(t_sw, gait, scale)
+            cost = trial.transition_cost(t_ns)
+            if best is None or cost < best[0] - 1e-9:
+                best = (cost, t_sw)
+        return best[1]
 
     # -- outputs ----------------------------------------------------------------------------
     def segments(self, leg: int, until_ns: int) -> list:

@@ -89,15 +89,20 @@ class GaitScheduler:
         self.schedule.reset(int(round(t_s * NS_PER_S)), gait)
         if gait is not None or not hasattr(self, '_requested'):
             self._requested = None
+        self._switch_ns = None
 
     def request_gait(self, gait) -> Gait:
-        """Switch to `gait` (a Gait or a preset name) at the next update. An unknown name
-        raises ConfigError with the known ones; returns the gait."""
+        """Switch to `gait` (a Gait or a preset name): the next update picks the switch time
+        (at once or at one of the legs' next events within a cycle, see
+        core.gait_schedule.ContactSchedule.best_switch_ns); the plan names the new gait from
+        then on. A new request replaces one not yet switched. An unknown name raises
+        ConfigError with the known ones; returns the gait."""
         if isinstance(gait, str):
             gait = load_gait(gait)
         if not isinstance(gait, Gait):
             raise ConfigError(f'request_gait needs a Gait or a preset name, got {gait!r}')
         self._requested = gait
+        self._switch_ns = None
         return gait
 
     def cycle_scale(self, gait: Gait, command: Command) -> float:
@@ -113,12 +118,18 @@ class GaitScheduler:
         t_ns = int(round(t_s * NS_PER_S))
         command = inputs.command.for_robot(self.robot)
         schedule = self.schedule
-        if self._requested is not None:
-            schedule.advance(t_ns, schedule.scale)
-            if self._requested.name != schedule.gait.name:
-                schedule.switch(t_ns, self._requested,
-                                self.cycle_scale(self._requested, command))
-            self._requested = None
+        if self._requested is not None and self._switch_ns is None:
+            if self._requested.name == schedule.gait.name:
+                self._requested = None
+            else:
+                schedule.advance(t_ns, schedule.scale)
+                self._switch_ns = schedule.best_switch_ns(
+                    t_ns, self._requested, self.cycle_scale(self._requested, command))
+        if self._switch_ns is not None and t_ns >= self._switch_ns:
+            schedule.advance(self._switch_ns, schedule.scale)
+            schedule.switch(self._switch_ns, self._requested,
+                            self.cycle_scale(self._requested, command))
+            self._requested = self._switch_ns = None
         scale = self.cycle_scale(schedule.gait, command)
         schedule.advance(t_ns, scale)
         plan = schedule.plan(t_ns, self.step_ns, self.points)

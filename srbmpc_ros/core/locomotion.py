@@ -88,28 +88,6 @@ def mpc_settings_for(gait: Gait, **overrides) -> MpcSettings:
     return MpcSettings(**values)
 
 
-def landing_lever_points(feet_world: np.ndarray, contact: np.ndarray, v_world: np.ndarray,
-                         dt_s: float) -> np.ndarray:
-    """(4, 3) the points the MPC's lever arms start from: a stance leg's foot; a leg
-    swinging now, its foothold moved back by the CoM's travel (v_world t_mid) to the mean
-    time t_mid of its contact steps in the horizon.
-
-    The model is linearized once per tick at the current CoM p_0 and the previous force u_op
-    (NOTES.md): a foot's torque at step k is (p_f - p_0) x u_k - (p_k - p_0) x u_op, exact
-    only while u_k stays near u_op. A leg that touches down in the horizon has u_op = 0, so
-    its whole force gets the lever arm from where the CoM is now rather than where it will
-    be: at 1 m/s and a 0.14 s horizon its foot looks up to 0.1 m further ahead than it will
-    be, and the body settles nose-down (trot at 2 m/s: 3.3 deg, 1.2 deg with the shift)."""
-    points = np.array(feet_world, dtype=float)
-    swing = ~np.asarray(contact[0], dtype=bool)
-    if swing.any():
-        steps = np.asarray(contact, dtype=float)[:, swing]
-        mid = (np.arange(len(steps)) + 0.5) * dt_s
-        t_mid = (steps * mid[:, None]).sum(axis=0) / np.maximum(steps.sum(axis=0), 1.0)
-        points[swing] -= t_mid[:, None] * np.asarray(v_world, dtype=float)
-    return points
-
-
 class GaitMpc:
     """The MPC of a periodic gait: reset(t, state), update(t, inputs), set_gait(gait),
     configure(config)."""
@@ -168,8 +146,7 @@ class GaitMpc:
         feet = np.where(contact[0][:, None], np.asarray(inputs.feet_world, dtype=float),
                         np.asarray(inputs.footholds_world, dtype=float))
         normals = np.tile(inputs.ground.normal_world, (4, 1))
-        levers = landing_lever_points(feet, contact, ref.v_world[0], s.dt_s)
-        out = self.mpc.update(t, MpcInputs(inputs.state, levers, contact, ref, normals))
+        out = self.mpc.update(t, MpcInputs(inputs.state, feet, contact, ref, normals))
         self._last = (command, inputs.plan, inputs.ground)
         return GaitMpcOutput(out, contact, feet, ref)
 

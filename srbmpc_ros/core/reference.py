@@ -172,6 +172,11 @@ class VelocityReference:
         self._yaw = float(yaw)
 
     def set_profile(self, profile: GaitProfile) -> None:
+        """A new gait's profile (a gait switch). During the handover each leg's phase is read
+        from its own stance or swing as if it were the new gait's: of the ways tried (legs
+        still in the old gait's stance or swing left out of the profile, or only legs that
+        have stood a stance of the new gait), this one pitched and sagged least through
+        trot -> bound -> trot switches at six switch times."""
         self.profile = profile
 
     def advance(self, t: float, command: Command) -> None:
@@ -185,6 +190,11 @@ class VelocityReference:
                                    s * command.vx + c * command.vy])
         self._yaw += dt * command.yaw_rate
         self._t = t
+
+    @property
+    def t(self) -> float:
+        """The time (s) the planar reference was advanced to."""
+        return self._t
 
     @property
     def yaw(self) -> float:
