@@ -7,7 +7,6 @@ gait: gallop
 weights: gallop
 duration_s: 5.0
 ground: {slope_deg: 0.0, mu: 0.6}
-initial_state: {p: [0.0, 0.0, 0.2]}
 command:
-  - {t: 0.0, vx: 0.0, height: 0.2}
-  - {t: 1.5, vx: 0.8, height: 0.2}
+  - {t: 0.0, vx: 0.0}
+  - {t: 1.5, vx: 0.8}

@@ -8,6 +8,5 @@ weights: table2_sim_trotting
 formulation: vecR
 duration_s: 10.0
 ground: {slope_deg: 0.0, mu: 0.6}
-initial_state: {p: [0.0, 0.0, 0.2]}
 command:
-  - {t: 0.0, vx: 0.3, height: 0.2}
+  - {t: 0.0, vx: 0.3}

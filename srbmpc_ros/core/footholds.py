@@ -37,6 +37,11 @@ class Ground:
     def height_at(self, x: float, y: float) -> float:
         return self.height(x)
 
+    def heights_at(self, xy: np.ndarray) -> np.ndarray:
+        """Heights (m) at the rows of xy (..., 2)."""
+        x = np.asarray(xy, dtype=float)[..., 0]
+        return np.where(x >= 0.0, np.tan(self.slope_rad) * x, 0.0)
+
     def normal_at(self, x: float, y: float) -> np.ndarray:
         return self.normal(x)
 
@@ -58,12 +63,13 @@ def raibert_foothold(shoulder_world: np.ndarray, v_world: np.ndarray, v_des_worl
                      stance_s: float, height_m: float, gravity: float, gain: float,
                      limit_m: float) -> np.ndarray:
     """p_shoulder + gain T_stance v_d + sqrt(z0 / g) (v - v_d), horizontal offset clipped to
-    +-limit_m per axis (NOTES.md, the authors' code; gain 0.5 is half a stance ahead)."""
+    +-limit_m per axis (NOTES.md, the authors' code; gain 0.5 is half a stance ahead).
+    shoulder_world: (3,) or (N, 3); the result has its shape (z kept)."""
     offset = gain * stance_s * v_des_world[:2] + np.sqrt(height_m / gravity) * \
-        (v_world[:2] - v_des_world[:2])
-    offset = np.clip(offset, -limit_m, limit_m)
-    return np.array([shoulder_world[0] + offset[0], shoulder_world[1] + offset[1],
-                     shoulder_world[2]])
+        (np.asarray(v_world)[:2] - v_des_world[:2])
+    points = np.array(shoulder_world, dtype=float)
+    points[..., :2] += np.clip(offset, -limit_m, limit_m)
+    return points
 
 
 def commanded_velocity_world(yaw: float, vx: float, vy: float) -> np.ndarray:

@@ -31,6 +31,8 @@ from .gait import Gait
 from .legs import NUM_LEGS
 
 
+#: The end of a stance that has none (a stand).
+OPEN_END = np.iinfo(np.int64).max
 #: Weight of the time spent on a contact pattern that does not hold the body, against the
 #: time the legs take to join the new gait (transition_cost).
 UNSUPPORTED_WEIGHT = 10.0
@@ -213,10 +215,8 @@ class ContactSchedule:
             times = np.arange(self.t_ns, end, int(5e6), dtype=np.int64)
             pattern = np.zeros((len(times), NUM_LEGS), dtype=bool)
             for i in range(NUM_LEGS):
-                segs = self.segments(i, end)
-                ends = np.array([np.iinfo(np.int64).max if e is None else e for _, _, e in segs])
-                pattern[:, i] = np.array([f for f, _, _ in segs])[
-                    np.searchsorted(ends, times, side='right')]
+                flags, _, ends = self.segments(i, end)
+                pattern[:, i] = np.array(flags)[np.searchsorted(ends, times, side='right')]
         finally:
             self.clock = saved
         bad = ~_holds(pattern) & ~_in_table(pattern, self.gait)
@@ -232,8 +232,7 @@ class ContactSchedule:
         horizon = t_ns + int(self.gait.period_s * self.scale * NS_PER_S)
         times = {int(t_ns)}
         for i in range(NUM_LEGS):
-            times.update(e for _, _, e in self.segments(i, horizon)
-                         if e is not None and t_ns < e <= horizon)
+            times.update(e for e in self.segments(i, horizon)[2] if t_ns < e <= horizon)
         best = None
         for t_sw in sorted(times):
             trial = copy.deepcopy(self)
@@ -245,16 +244,27 @@ class ContactSchedule:
         return best[1]
 
     # -- outputs ----------------------------------------------------------------------------
-    def segments(self, leg: int, until_ns: int) -> list:
-        """[(stance, start_ns, end_ns or None)] of `leg` from its current one until one
-        reaches until_ns (None: a stance with no end)."""
-        state, out = self.legs[leg], []
+    def segments(self, leg: int, until_ns: int):
+        """(stance flags, starts, ends) of `leg`'s stances and swings from the current one
+        until one reaches until_ns; lists (ns); OPEN_END for a stance with no end."""
+        gait, clock = self.gait, self.clock
+        off, lift = gait.offsets[leg], gait.duty + gait.offsets[leg]
+        min_stance = self._min_stance_ns()
+        state = self.legs[leg]
+        stance, start, end, floor = state.stance, state.start_ns, state.end_ns, state.floor_ns
+        flags, starts, ends = [], [], []
         while True:
-            end = self._end(leg, state)
-            out.append((state.stance, state.start_ns, end))
-            if end is None or end >= until_ns:
-                return out
-            state = self._successor(leg, state, end)
+            if stance:
+                end = clock.next_time(lift, floor) if gait.has_swing else OPEN_END
+            flags.append(stance)
+            starts.append(start)
+            ends.append(end)
+            if end >= until_ns:
+                return flags, starts, ends
+            if stance:
+                stance, start, end = False, end, clock.next_time(off, end + 1)
+            else:
+                stance, start, floor = True, end, end + min_stance
 
     def next_touchdown_ns(self) -> np.ndarray:
         """(4,) each leg's next touchdown (a stance leg: after its coming swing); -1 if it
@@ -273,23 +283,22 @@ class ContactSchedule:
             raise ConfigError(f'plan at {t_ns} ns but the schedule is at {self.t_ns} ns')
         times = self.t_ns + np.arange(points, dtype=np.int64) * int(step_ns)
         stance = np.empty((points, NUM_LEGS), dtype=bool)
-        progress = np.empty((points, NUM_LEGS))
-        duration = np.empty((points, NUM_LEGS))
-        open_ns = self.gait.stance_s * NS_PER_S       # progress period of a stance with no end
+        starts = np.empty((points, NUM_LEGS), dtype=np.int64)
+        ends = np.empty((points, NUM_LEGS), dtype=np.int64)
         for i in range(NUM_LEGS):
-            segs = self.segments(i, int(times[-1]) + 1)
-            ends = np.array([np.iinfo(np.int64).max if e is None else e for _, _, e in segs])
-            k = np.searchsorted(ends, times, side='right')
-            flags = np.array([s for s, _, _ in segs])[k]
-            starts = np.array([b for _, b, _ in segs], dtype=np.int64)[k]
-            closed = np.array([e is not None for _, _, e in segs])[k]
-            length = np.where(closed, ends[k] - starts, open_ns).astype(float)
-            elapsed = (times - starts).astype(float)
-            stance[:, i] = flags
-            progress[:, i] = np.where(closed, elapsed / length, np.mod(elapsed / open_ns, 1.0))
-            duration[:, i] = length / NS_PER_S
+            flags, begin, end = self.segments(i, int(times[-1]) + 1)
+            end = np.array(end, dtype=np.int64)
+            k = np.searchsorted(end, times, side='right')
+            stance[:, i] = np.array(flags)[k]
+            starts[:, i] = np.array(begin, dtype=np.int64)[k]
+            ends[:, i] = end[k]
+        closed = ends != OPEN_END
+        open_ns = self.gait.stance_s * NS_PER_S     # progress period of a stance with no end
+        length = np.where(closed, ends - starts, open_ns).astype(float)
+        elapsed = (times[:, None] - starts).astype(float)
+        progress = np.where(closed, elapsed / length, np.mod(elapsed / open_ns, 1.0))
         return ContactPlan(self.t_ns, self.gait.name, int(step_ns), stance,
-                           np.clip(progress, 0.0, 1.0), duration)
+                           np.clip(progress, 0.0, 1.0), length / NS_PER_S)
 
 
 def sample_gait(gait: Gait, t_ns: int, step_ns: int, points: int) -> ContactPlan:

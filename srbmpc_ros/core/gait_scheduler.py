@@ -142,18 +142,17 @@ class GaitScheduler:
         gait = self.schedule.gait
         touchdown = self.schedule.next_touchdown_ns()
         lead_s = np.where(touchdown >= 0, (touchdown - t_ns) / NS_PER_S, 0.0)
-        yaw = so3.yaw_of(np.asarray(inputs.R_world_body, float))
-        v_des = commanded_velocity_world(yaw, command.vx, command.vy)
-        p = np.asarray(inputs.p_world, float)
         R = np.asarray(inputs.R_world_body, float)
-        v = np.asarray(inputs.v_world, float)
-        stance_s = gait.stance_s * scale
-        points = np.empty((4, 3))
-        for i in range(4):
-            turn = so3.rot_z(command.yaw_rate * lead_s[i])
-            shoulder = p + lead_s[i] * v_des + turn @ (R @ self._shoulders[i])
-            point = raibert_foothold(shoulder, v, v_des, stance_s, command.height_m,
-                                     self.robot.gravity_mps2, gait.foothold_gain,
-                                     self.robot.foothold_limit_m)
-            points[i] = inputs.ground.project(point)
+        v_des = commanded_velocity_world(so3.yaw_of(R), command.vx, command.vy)
+        arm = self._shoulders @ R.T                       # shoulders from the CoM, world
+        turn = command.yaw_rate * lead_s                  # the heading turned by touchdown
+        c, s = np.cos(turn), np.sin(turn)
+        shoulders = np.asarray(inputs.p_world, float) + lead_s[:, None] * v_des + \
+            np.column_stack([c * arm[:, 0] - s * arm[:, 1], s * arm[:, 0] + c * arm[:, 1],
+                             arm[:, 2]])
+        points = raibert_foothold(shoulders, np.asarray(inputs.v_world, float), v_des,
+                                  gait.stance_s * scale, command.height_m,
+                                  self.robot.gravity_mps2, gait.foothold_gain,
+                                  self.robot.foothold_limit_m)
+        points[:, 2] = inputs.ground.heights_at(points[:, :2])
         return points

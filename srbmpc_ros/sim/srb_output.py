@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import so3
+from ..core.footholds import Ground
 from ..core.legs import LEGS
 from .srb_sim import SimResult
 
@@ -28,6 +29,31 @@ def orientation_errors(result: SimResult) -> np.ndarray:
     """(T, 3) e_R = log(R_d^T R) (rad), the paper's orientation deviation."""
     R = rotations(result)
     return np.array([so3.log(Rd.T @ Ri) for Rd, Ri in zip(result.ref_R, R)])
+
+
+def commanded_attitude_errors(result: SimResult) -> np.ndarray:
+    """(T,) angle (rad) of R_d^T R with R_d = Rz(commanded heading), level: the heading
+    integrated from the start yaw under the scenario's yaw-rate command."""
+    R = rotations(result)
+    rates = np.array([result.scenario.command(t).yaw_rate for t in result.t])
+    steps = np.diff(result.t) * 0.5 * (rates[1:] + rates[:-1])
+    yaw = so3.yaw_of(R[0]) + np.concatenate([[0.0], np.cumsum(steps)])
+    return np.array([so3.angle_between(so3.rot_z(a), Ri) for a, Ri in zip(yaw, R)])
+
+
+def height_errors(result: SimResult) -> np.ndarray:
+    """(T,) body height above the simulated ground under the CoM minus the commanded height
+    (m)."""
+    ground = Ground(result.scenario.slope_rad, result.scenario.mu)
+    floor = np.array([ground.height(x) for x in result.x[:, 0]])
+    command = np.array([result.scenario.command(t).height_m for t in result.t])
+    return result.x[:, 2] - floor - command
+
+
+def roll_angles(result: SimResult) -> np.ndarray:
+    """Roll (rad) of Rz(yaw) Ry(pitch) Rx(roll): atan2(R32, R33)."""
+    R = rotations(result)
+    return np.arctan2(R[:, 2, 1], R[:, 2, 2])
 
 
 def pitch_angles(result: SimResult) -> np.ndarray:
@@ -66,6 +92,10 @@ def summarize(result: SimResult) -> dict:
         'rms_position_error_m': np.sqrt((position_error[after] ** 2).mean(axis=0)).tolist(),
         'max_orientation_error_deg': float(angle_error[after].max()),
         'rms_orientation_error_deg': float(np.sqrt((angle_error[after] ** 2).mean())),
+        'max_attitude_error_deg': float(np.degrees(commanded_attitude_errors(result)[after]
+                                                   .max())),
+        'max_height_error_m': float(np.abs(height_errors(result)[after]).max()),
+        'max_abs_roll_deg': float(np.degrees(np.abs(roll_angles(result)[after]).max())),
         'mean_velocity_last_2s_mps': result.x[last, 3:6].mean(axis=0).tolist(),
         'solve_ms_median': float(np.median(solved)) if solved.size else 0.0,
         'solve_ms_p99': float(np.percentile(solved, 99)) if solved.size else 0.0,
