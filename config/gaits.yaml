@@ -1,11 +1,20 @@
-# Gait presets. Leg i is in stance while (t / T + offset_i) mod 1 < stance_s / T,
-# T = stance_s + swing_s. mpc_dt_s and horizon are the MPC's step and horizon for the gait;
-# weights names a preset in config/weights/. foothold_gain k: foothold = hip + k T_stance v_d
-# + sqrt(z0 / g) (v - v_d). Offsets are in LEGS order FL, FR, HL, HR.
-# options.vertical_reference: static (weight split over the stance feet, the default) or
-# impulse (impulse scaling, Park, Wensing & Kim 2017); options.alpha_theta: the bound's pitch
-# profile gain. Gaits with flight phases run at a 0.01 s MPC step: at 0.02 s the
-# linearization, held over the horizon, went stale at the pitch/roll rates they reach.
+# Gait presets: everything that belongs to a gait. A run-time switch (the gait_scheduler_node
+# `gait` parameter, a scenario's gait_switches) loads all of it.
+# - stance_s, swing_s, offsets: leg i is in stance while (c - offset_i) mod 1 < stance_s / T,
+#   T = stance_s + swing_s, c the gait clock in cycles (core.gait_schedule runs it; the
+#   cycle shortens, duty kept, when foothold_gain T_stance |v| would pass the robot's
+#   foothold limit). Offsets are in LEGS order FL, FR, HL, HR.
+# - mpc_dt_s, horizon: the MPC's step and horizon (core.locomotion.GaitMpc; a change rebuilds
+#   the QP). Gaits with flight phases run at 0.01 s: at 0.02 s the linearization, held over
+#   the horizon, went stale at the pitch/roll rates they reach.
+# - weights: the MPC weight preset (config/weights/<name>.yaml), unless a scenario's
+#   `weights` (or the mpc_node's) overrides it.
+# - swing_height_m: the swing apex above the higher end point (leg_controller_node).
+# - foothold_gain k: foothold = shoulder + k T_stance v_d + sqrt(z0 / g) (v - v_d)
+#   (core.gait_scheduler).
+# - options.vertical_reference: static (weight split over the stance feet, the default) or
+#   impulse (impulse scaling, Park, Wensing & Kim 2017); options.alpha_theta: the bound's
+#   pitch profile gain (core.reference.GaitProfile).
 gaits:
   stand:
     stance_s: 1.0

@@ -1,6 +1,7 @@
 """`make demo-srb`: the paper's scenarios in the single-rigid-body simulator (trot, bound,
-the flip under MPC and open loop), printing what happened; with --stack, the ROS 2 node stack
-in PyBullet instead (what `make demo` runs: srbmpc_ros.tools.stack_demo)."""
+the flip under MPC and open loop) and issue 9's (a fast trot, a ramp, run-time gait
+switches), printing what happened; with --stack, the ROS 2 node stack in PyBullet instead
+(what `make demo` runs: srbmpc_ros.tools.stack_demo)."""
 import argparse
 import sys
 from pathlib import Path
@@ -11,7 +12,8 @@ from ..sim.srb_sim import run
 from ..resources import config_path
 
 PAPER_SCENARIOS = ('trot', 'bound', 'flip_twist', 'flip_twist_perturbed',
-                   'flip_twist_perturbed_open_loop')
+                   'flip_twist_perturbed_open_loop', 'trot_speed_1_0', 'trot_slope_up',
+                   'gait_transitions')
 
 
 def _line(name, summary):

@@ -1,16 +1,32 @@
-"""Print the README's table of SRB-simulation figures: every paper scenario with both
-formulations (python -m srbmpc_ros.tools.paper_report [--out DIR])."""
+"""The table of single-rigid-body figures: every shipped scenario with both formulations
+(python -m srbmpc_ros.tools.paper_report [--out DIR] [--markdown FILE] [--scenarios ...]).
+
+--markdown writes docs/srb_figures.md: the date, the machine's load average before and after
+the runs, and the table (the README's columns plus the attitude and height errors and the
+roll of issue 9).
+"""
 import argparse
+import datetime
+import os
+import platform
 import sys
 from pathlib import Path
 
 from ..sim.scenario import load_scenario
-from ..sim.srb_output import write_outputs
+from ..sim.srb_output import summarize, write_outputs
 from ..sim.srb_sim import run
 
-SCENARIOS = ('trot', 'trot_table2', 'bound', 'bound_table2', 'stand_push', 'pace', 'gallop',
-             'pronk', 'flip_twist', 'flip_twist_perturbed', 'flip_twist_open_loop',
-             'flip_twist_perturbed_open_loop')
+PAPER = ('trot', 'trot_table2', 'bound', 'bound_table2', 'stand_push', 'pace', 'gallop',
+         'pronk', 'flip_twist', 'flip_twist_perturbed', 'flip_twist_open_loop',
+         'flip_twist_perturbed_open_loop')
+ISSUE_9 = ('trot_speed_1_0', 'trot_speed_1_5', 'trot_speed_2_0', 'trot_slope_up',
+           'trot_slope_down', 'trot_mu04', 'stand_push_mu04', 'trot_mini_cheetah',
+           'stand_rolled', 'bound_push', 'gait_transitions')
+SCENARIOS = PAPER + ISSUE_9
+HEADER = ('| scenario | formulation | fell | QP failures | max abs e_p x / y / z (cm) | '
+          'max e_R (deg) | max attitude error (deg) | max height error (cm) | max roll (deg) '
+          '| mean vx last 2 s (m/s) | solve median / p99 (ms) | notes |\n'
+          '|---|---|---|---|---|---|---|---|---|---|---|---|')
 
 
 def row(name, formulation, s):
@@ -22,33 +38,79 @@ def row(name, formulation, s):
         extra = (f'landing {s["landing_orientation_error_deg"]:.1f} deg, take-off '
                  f'{s["takeoff_orientation_error_deg"]:.1f} deg / '
                  f'{s["takeoff_body_rate_error_radps"]:.2f} rad/s')
+    if s.get('no_qp_ticks'):
+        extra += ('; ' if extra else '') + f'{s["no_qp_ticks"]} ticks without a QP'
     return (f'| {name} | {formulation} | {"yes" if s["fell"] else "no"} | {s["qp_failures"]} | '
             f'{100 * e[0]:.2f} / {100 * e[1]:.2f} / {100 * e[2]:.2f} | '
-            f'{s["max_orientation_error_deg"]:.2f} | '
+            f'{s["max_orientation_error_deg"]:.2f} | {s["max_attitude_error_deg"]:.2f} | '
+            f'{100 * s["max_height_error_m"]:.2f} | {s["max_abs_roll_deg"]:.2f} | '
             f'{s["mean_velocity_last_2s_mps"][0]:.3f} | {s["solve_ms_median"]:.2f} / '
             f'{s["solve_ms_p99"]:.2f} | {extra} |')
+
+
+def _load() -> str:
+    return ' / '.join(f'{x:.2f}' for x in os.getloadavg())
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--out', default=None, help="also write each run's outputs here")
+    parser.add_argument('--markdown', default=None, help='write the table to this file')
     parser.add_argument('--scenarios', nargs='*', default=list(SCENARIOS))
+    parser.add_argument('--formulations', nargs='*', default=['vecR', 'eta'])
     args = parser.parse_args(argv)
-    print('| scenario | formulation | fell | QP failures | max abs e_p x / y / z (cm) | '
-          'max e_R (deg) | mean vx last 2 s (m/s) | solve median / p99 (ms) | notes |')
-    print('|---|---|---|---|---|---|---|---|---|')
+    load_before = _load()
+    started = datetime.datetime.now().astimezone()
+    print(HEADER, flush=True)
+    rows = []
     for name in args.scenarios:
-        for formulation in ('vecR', 'eta'):
+        for formulation in args.formulations:
             scenario = load_scenario(name, formulation=formulation)
             result = run(scenario)
             if args.out:
                 summary = write_outputs(result, Path(args.out) / f'{name}_{formulation}',
                                         plots=False)
             else:
-                from ..sim.srb_output import summarize
                 summary = summarize(result)
-            print(row(name, formulation, summary), flush=True)
+            rows.append(row(name, formulation, summary))
+            print(rows[-1], flush=True)
+    if args.markdown:
+        text = MARKDOWN.format(
+            date=started.strftime('%d %B %Y, %H:%M %Z'), load_before=load_before,
+            load_after=_load(), cpus=os.cpu_count(), python=platform.python_version(),
+            command='python -m srbmpc_ros.tools.paper_report --markdown ' + args.markdown,
+            table=HEADER + '\n' + '\n'.join(rows))
+        Path(args.markdown).write_text(text, encoding='utf-8')
     return 0
+
+
+MARKDOWN = """# Single-rigid-body figures
+
+Produced by `{command}` on {date}, on this machine ({cpus} CPUs, Python {python}, shared with
+other jobs; load average 1 / 5 / 15 min before the runs {load_before}, after {load_after}).
+Both formulations (vecR: the paper's 18-state form, the default; eta: the 12-state error
+form) on every shipped scenario. Errors are maxima after `metrics_after_s` (1 s; 0 for the
+flips): e_p against the MPC reference (integrated from the start, never reset), e_R =
+|log(R_d^T R)| against the reference attitude (gait profile and ground included), attitude
+error = angle of R_d^T R with R_d the commanded heading, level, height error = height above
+the simulated ground under the CoM minus the commanded height, roll = the ZYX roll. "solve"
+is the QP part of the tick (MpcOutput.solve_ms), on a loaded machine.
+
+What the issue-9 scenarios are (config/scenarios/):
+- trot_speed_1_0 / 1_5 / 2_0: trot from rest at 1 m/s^2 to 1.0, 1.5, 2.0 m/s;
+- trot_slope_up / trot_slope_down: trot at 0.3 m/s from flat ground onto a 10 degree ramp
+  (up; down), the references following the ground plane estimated from the feet (the
+  attitude error is against level, so it includes the ramp's 10 degrees);
+- trot_mu04, stand_push_mu04: trot and stand_push at friction coefficient 0.4;
+- trot_mini_cheetah: trot.yaml with only `robot: mini_cheetah`;
+- stand_rolled: standing start rolled 25 degrees, the feet on the ground under the shoulders
+  of the rolled body;
+- bound_push: the bound at 1 m/s with a 50 N, 0.1 s lateral push at t = 3 s;
+- gait_transitions: stand -> trot -> bound -> trot -> stand switched at run time while
+  walking (the bound's errors are against its own reference profile).
+
+{table}
+"""
 
 
 if __name__ == '__main__':
