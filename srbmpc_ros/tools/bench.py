@@ -86,7 +86,9 @@ def record_closed_loop(name: str, **overrides) -> Recording:
     original = GaitMpc.update
 
     def hook(self, t, inputs):
-        records.append((t, inputs))
+        # the simulator updates its feet array in place: keep this tick's copy
+        records.append((t, dataclasses.replace(inputs, feet_world=np.array(
+            inputs.feet_world, dtype=float))))
         return original(self, t, inputs)
 
     GaitMpc.update = hook
