@@ -110,6 +110,55 @@ What the issue-9 scenarios are (config/scenarios/):
   walking (the bound's errors are against its own reference profile).
 
 {table}
+
+## What limited the trot's speed
+
+Measured on the vecR form while finding out (single runs, same simulator):
+- **Footholds.** The offset of a foothold from its hip, k T_stance v_d (k = 0.5), was
+  clipped to +-0.15 m for every robot. At 1 m/s with the trot's 0.4 s stance that offset is
+  0.2 m: the foot landed 0.15 m ahead of the hip and left it 0.25 m behind, so both feet of a
+  diagonal stood behind the CoM for most of the stance, a nose-down moment the vertical
+  forces cannot cancel: 9 deg pitch and 2.8 cm sag at 1 m/s; at 1.5 m/s (0.15 ahead, 0.45
+  behind) it fell. With the clip lifted: 3.1 deg and 0.2 cm at 1 m/s; 1.5 and 2.0 m/s walk.
+- **Swing timing.** A clip is right, though: it is the legs' reach (the Panther's
+  horizontal reach at its nominal height is 0.196 m). The cause is a stance whose stride
+  v T_stance outgrows it. The scheduler now shortens the cycle (duty kept) so that
+  k T_stance |v_d| stays within the robot's foothold limit (by default 0.75 of its reach:
+  Panther 0.147 m, Mini Cheetah 0.193 m): the Panther's trot stance is 0.29 s at 1 m/s and
+  0.15 s at 2 m/s. At 1 m/s: 2.9 deg, 0.06 cm.
+- **Weights and horizon.** What remained is a steady nose-down pitch that grows with speed
+  and falls as 1/Q_R (a 0.24 s horizon also removes it): the model is linearized at the
+  current CoM and held over the horizon, so a leg that lands within the horizon acts, in the
+  model, from where the CoM is now, up to 0.1 m ahead of where it will be. The trot's Q_R is
+  now 2e3 (terminal 1e4; it was 1e3 / 5e3): 1.6 deg at 1 m/s. Tried and not kept: moving a
+  landing leg's lever arm back by the CoM's travel (trot at 2 m/s 1.5 -> 0.6 deg, but the
+  bound's and the gallop's largest e_R went from 15 to 19 deg). The trot's height weight is
+  2e5 (it was 5e4): with 5e4 a 3 cm sag after a bound -> trot switch took a second to
+  recover.
+- **Reference.** Not a limit: integrated from the command, it was tracked to 2-3 cm in x
+  at every speed.
+
+## The Mini Cheetah's lean
+
+The issue measured 7 deg of roll and 8 cm of drift with the MPC's footholds about the hips.
+With every foothold about the shoulders (one model for the MPC and the legs): 1.1 deg and
+2.1 cm. The rest: the Mini Cheetah of pybullet_data has its CoM 1.3 cm left of its body's
+centre line (its leg links' CoMs are off-centre), so the support lines of both trot
+diagonals pass 1.1 to 1.5 cm right of the CoM. The shoulders are now centred under the CoM
+(core.footholds.shoulders_body): 0.05 deg and 0.2 cm.
+
+## Gait switches
+
+The scheduler hands the legs over one by one: a swing finishes as announced, a stance is
+only ever extended, and the switch time (now, or one of the legs' next lift-offs or
+touchdowns within a cycle) and the new gait's phase are chosen so the legs join soonest
+without standing on a pattern that does not hold the body (three or four legs, or a trot
+diagonal, or a pattern of the new gait). Through the transitions scenario (and six switch
+times 0.05 s apart, tried while tuning) the body stays above 0.16 m and tilts at most 22 to
+24 deg, in the bound phases; the trot -> bound handover sags about 3 cm. During a handover
+each leg's profile phase is read from its own stance or swing: leaving the legs that still
+finish the old gait out of the profile, or fading the profile in, pitched more (up to 35
+deg).
 """
 
 
