@@ -93,8 +93,9 @@ form) on every shipped scenario. Errors are maxima after `metrics_after_s` (1 s;
 flips): e_p against the MPC reference (integrated from the start, never reset), e_R =
 |log(R_d^T R)| against the reference attitude (gait profile and ground included), attitude
 error = angle of R_d^T R with R_d the commanded heading, level, height error = height above
-the simulated ground under the CoM minus the commanded height, roll = the ZYX roll. "solve"
-is the QP part of the tick (MpcOutput.solve_ms), on a loaded machine.
+the simulated ground under the CoM minus the commanded height, roll = the ZYX roll (these
+three say nothing for the flips, which turn over). "solve" is the QP part of the tick
+(MpcOutput.solve_ms), on a loaded machine.
 
 What the issue-9 scenarios are (config/scenarios/):
 - trot_speed_1_0 / 1_5 / 2_0: trot from rest at 1 m/s^2 to 1.0, 1.5, 2.0 m/s;
@@ -125,7 +126,7 @@ Measured on the vecR form while finding out (single runs, same simulator):
   v T_stance outgrows it. The scheduler now shortens the cycle (duty kept) so that
   k T_stance |v_d| stays within the robot's foothold limit (by default 0.75 of its reach:
   Panther 0.147 m, Mini Cheetah 0.193 m): the Panther's trot stance is 0.29 s at 1 m/s and
-  0.15 s at 2 m/s. At 1 m/s: 2.9 deg, 0.06 cm.
+  0.15 s at 2 m/s. At 1 m/s: 2.9 deg, 0.1 cm.
 - **Weights and horizon.** What remained is a steady nose-down pitch that grows with speed
   and falls as 1/Q_R (a 0.24 s horizon also removes it): the model is linearized at the
   current CoM and held over the horizon, so a leg that lands within the horizon acts, in the
