@@ -16,6 +16,7 @@ LATERAL_TOL_M = 0.01      # mini_cheetah: from the commanded line, after 1 s
 ROLL_TOL_DEG = 2.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('robot', ROBOTS)
 def test_every_robot_trots_with_only_the_robot_changed(robot):
     result = run(load_scenario('trot', robot=robot, duration_s=3.0))
