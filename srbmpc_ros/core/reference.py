@@ -200,10 +200,6 @@ class VelocityReference:
     def yaw(self) -> float:
         return self._yaw
 
-    def velocity_world(self, command: Command) -> np.ndarray:
-        c, s = np.cos(self._yaw), np.sin(self._yaw)
-        return np.array([c * command.vx - s * command.vy, s * command.vx + c * command.vy, 0.0])
-
     def sample(self, t: float, command: Command, taus: np.ndarray, plan: ContactPlan,
                ground: GroundPlane):
         """Reference (p, v, R, w) at times t + taus (taus >= 0), the command held constant
