@@ -1,10 +1,14 @@
-"""gait_scheduler_node: the commanded gait + cmd_vel -> contact_plan and footholds.
+"""gait_scheduler_node: the commanded gait + cmd_vel -> contact_plan and footholds
+(core.gait_scheduler: the one contact and foothold model the MPC and the legs share).
 
 Ticks on state estimates: at the first estimate stamped at or after the due time it
 publishes the contact plan (the gait sampled every plan_step_s over plan_horizon_s, naming
-the gait) and the footholds (core.foothold_plan), both stamped with the estimate's stamp.
-The `gait` parameter switches the gait at run time; the switch reaches the other nodes
-through the plan.
+the gait) and the footholds (each leg's next touchdown about its shoulder), both stamped
+with the estimate's stamp. The `gait` parameter switches the gait at run time (the scheduler
+hands the legs over at lift-off / touchdown, never dropping a stance leg mid-stance); the
+switch reaches the other nodes through the plan. While the body is far below the commanded
+height (a fall, a crouched start, a collapse while a node was gone) the plan is a stand until
+it is up again.
 """
 import time
 
@@ -13,17 +17,15 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.foothold_plan import plan_footholds
 from ..core.footholds import Ground
 from ..core.gait import load_gait
+from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..errors import ConfigError
 from . import conversions as cv
 from . import parameters
-from .contact_plan import sample_gait
 from .node_base import StackNode, run
-
 
 #: a recovery stand ends when the body is back at this fraction of the commanded height
 RECOVERED = 0.9
@@ -36,17 +38,18 @@ class GaitSchedulerNode(StackNode):
         super().__init__('gait_scheduler_node', **kwargs)
         p = self.params
         self.robot = load_robot(p['robot'])
-        self.gait = load_gait(p['gait'])
         self.ground = Ground(p['slope_rad'])
-        self.step_ns = cv.seconds_to_ns(p['plan_step_s'])
-        self.points = max(2, int(round(p['plan_horizon_s'] / p['plan_step_s'])))
+        self.gait_name = p['gait']
+        self.scheduler = GaitScheduler(self.robot, load_gait(p['gait']), p['plan_step_s'],
+                                       p['plan_horizon_s'])
+        self.step_ns = self.scheduler.step_ns
         self.command = Command(height_m=self.robot.nominal_height_m)
         self._command_wall = None
         self._due = None
-        self._last = None             # (stamp, plan msg, footholds msg)
-        self.counters.update(plans=0, gait_switches=0, recovery_stands=0)
-        self._stand = load_gait('stand')
+        self._last = None             # (stamp, plan bytes, footholds bytes)
         self._recovering = False
+        self.counters.update(plans=0, gait_switches=0, recovery_stands=0)
+        self.rates.expect('published.contact_plan', 1.0 / p['plan_step_s'])
         self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
         self.pub_footholds = self.advertise(PoseArray, 'footholds')
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
@@ -61,12 +64,12 @@ class GaitSchedulerNode(StackNode):
                     return SetParametersResult(successful=False, reason=reason)
                 try:
                     gait = load_gait(change.value)
+                    if not self._recovering:        # else taken up once the body is up
+                        self.scheduler.request_gait(gait)
                 except ConfigError as err:
                     return SetParametersResult(successful=False, reason=str(err))
-                self.gait = gait
+                self.gait_name = change.value
                 self.count('gait_switches')
-            elif change.name in self.params:
-                self.params[change.name] = change.value
         return SetParametersResult(successful=True)
 
     def on_cmd_vel(self, msg: Twist) -> None:
@@ -80,6 +83,20 @@ class GaitSchedulerNode(StackNode):
             return Command(height_m=self.robot.nominal_height_m)
         return self.command
 
+    def _recover(self, state, command: Command) -> None:
+        """Stand while the body is far below the commanded height; back to the commanded
+        gait once it is nearly up (RECOVERED)."""
+        fraction = self.params['recovery_height_fraction']
+        height = state.p_world[2] - self.ground.height(state.p_world[0])
+        if fraction > 0.0 and not self._recovering and height < fraction * command.height_m:
+            self._recovering = True
+            self.count('recovery_stands')
+            self.warn_throttled('recover', f'body {height:.3f} m high: standing up first')
+            self.scheduler.request_gait('stand')
+        elif self._recovering and height > RECOVERED * command.height_m:
+            self._recovering = False
+            self.scheduler.request_gait(self.gait_name)
+
     def on_estimate(self, data: bytes) -> None:
         t = cv.stamp_of(data)
         if self._last is not None and t <= self._last[0]:
@@ -90,36 +107,24 @@ class GaitSchedulerNode(StackNode):
         if self._due is not None and t < self._due:
             return                                        # between plans: not decoded
         state = cv.odometry_from_bytes(data)
-        gait = self._gait_for(state)
-        plan = sample_gait(gait, t, self.step_ns, self.points)
-        points = plan_footholds(self.robot, gait, self.ground, t / cv.NS_PER_S,
-                                state.p_world, state.v_world, state.R_world_body,
-                                self._current_command())
-        plan_msg, footholds_msg = cv.contact_plan_bytes(plan), cv.footholds_bytes(t, points)
-        self._last = (t, plan_msg, footholds_msg)
+        if self._last is None:
+            self.scheduler.reset(t / cv.NS_PER_S)
+        command = self._current_command()
+        self._recover(state, command)
+        out = self.scheduler.update(t / cv.NS_PER_S, SchedulerInputs(
+            state.p_world, state.v_world, state.R_world_body, command, self.ground))
+        plan_bytes = cv.contact_plan_bytes(out.plan)
+        footholds_bytes = cv.footholds_bytes(t, out.footholds_world)
+        self._last = (t, plan_bytes, footholds_bytes)
         self._due = t + self.step_ns
         self.count('plans')
         # footholds first: a consumer holding the plan of t has its footholds too
-        self.pub_footholds.publish(footholds_msg)
-        self.pub_plan.publish(plan_msg)
-
-    def _gait_for(self, state):
-        """The commanded gait, or all feet down while the body is far below the commanded
-        height (after a fall, a damped collapse, a crouched start): stand up first."""
-        fraction = self.params['recovery_height_fraction']
-        height = state.p_world[2] - self.ground.height(state.p_world[0])
-        low = fraction > 0.0 and height < fraction * self._current_command().height_m
-        # hysteresis: back to the gait once nearly up (RECOVERED of the commanded height)
-        if low and not self._recovering:
-            self._recovering = True
-            self.count('recovery_stands')
-            self.warn_throttled('recover', f'body {height:.3f} m high: standing up first')
-        elif self._recovering and height > RECOVERED * self._current_command().height_m:
-            self._recovering = False
-        return self._stand if self._recovering else self.gait
+        self.pub_footholds.publish(footholds_bytes)
+        self.pub_plan.publish(plan_bytes)
 
     def diagnostic_values(self) -> dict:
-        return {'gait': self.gait.name, 'recovering': self._recovering}
+        return {'gait': self.scheduler.gait.name, 'commanded_gait': self.gait_name,
+                'recovering': self._recovering}
 
 
 def main(args=None) -> int:

@@ -1,7 +1,11 @@
 """mpc_node: the core MPC (core.locomotion.GaitMpc) at its own step and horizon.
 
 Subscribes state_estimate, joint_states (the stance feet from leg kinematics),
-contact_plan (the gait it names, sampled at the MPC step), cmd_vel; publishes grf (the
+contact_plan (the gait it names, read at the MPC's step midpoints) and footholds (the swing
+legs' lever arms; core.gait_scheduler: what the legs will do), cmd_vel; the ground plane
+through the stance feet (core.ground_plane) gives the friction cones and the height and
+attitude references. A plan naming another gait loads that gait's preset: MPC step and
+horizon (the QP is rebuilt), weights, reference profile. Publishes grf (the
 forces over the horizon, world frame, stamped with the estimate's stamp; the next tick is
 one MPC step later), mpc/status (per tick: qp_status, solve time, iterations, safe stance),
 mpc/reference (the reference state at the tick) and diagnostics.
@@ -16,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PoseArray, Twist
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
@@ -25,15 +29,15 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..core import so3
-from ..core.footholds import Ground
 from ..core.gait import load_gait
+from ..core.ground_plane import GroundPlaneEstimator
 from ..core.leg_kinematics import LegKinematics, joint_names
-from ..core.locomotion import GaitMpc
+from ..core.locomotion import GaitMpc, GaitMpcConfig, LocomotionInputs
 from ..core.mpc import MpcSettings
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..core.srb_dynamics import RigidBodyState
-from ..core.weights import load_weights
+from ..core.weights import load_weights, weights_with_overrides
 from .markers import predicted_path, tick_markers
 from ..errors import ConfigError
 from . import conversions as cv
@@ -56,18 +60,19 @@ class MpcNode(StackNode):
         self.kinematics = LegKinematics.from_robot(self.robot)
         self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
         self.names = joint_names()
-        self.settings = MpcSettings(horizon=p['horizon'], dt_s=p['dt_s'],
-                                    formulation=p['formulation'], solver=p['solver'],
-                                    mu=p['mu'],
-                                    fz_max_factor=p['fz_max_factor'])
-        gait = load_gait('trot')
-        # user-set weight terms (persist across gait switches until set back to [])
-        self._user_weights = {key: list(value) for key, value in p.items()
+        settings = MpcSettings(formulation=p['formulation'], solver=p['solver'], mu=p['mu'],
+                               fz_max_factor=p['fz_max_factor'])
+        # user-set weight terms ('stage.R': [...]): they persist across gait switches until
+        # set back to [] (then the preset's value is back)
+        self._user_weights = {key[len('weights.'):]: list(value) for key, value in p.items()
                               if key in WEIGHT_KEYS and value}
-        self.weights = self._effective_weights(gait)
-        self.core = GaitMpc(self.robot, gait, self.weights, self.settings,
-                            Ground(mu=p['mu']))
-        self.step_ns = cv.seconds_to_ns(p['dt_s'])
+        try:
+            config = self._config(settings, p['weights'], self._user_weights)
+            self.core = GaitMpc(self.robot, load_gait('trot'), config)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f'mpc_node: {err}') from err
+        self.ground = None                # GroundPlaneEstimator, from the first feet
+        self._footholds = {}
         self.codec = cv.JointCodec(self.names)
         self.command = Command(height_m=self._height())
         self._estimates, self._joints = {}, {}
@@ -81,7 +86,7 @@ class MpcNode(StackNode):
         self._showing, self._show_timer = False, None
         self._visual = None               # the last tick, for the markers and the path
         self.pub = self.advertise(JointTrajectory, 'grf')
-        self.rates.expect('published.grf', 1.0 / p['dt_s'])
+        self.rates.expect('published.grf', 1.0 / self.core.dt_s)
         self.pub_status = self.advertise(DiagnosticArray, 'mpc/status')
         self.pub_reference = self.advertise(Odometry, 'mpc/reference')
         self.pub_markers = self.create_publisher(MarkerArray, 'mpc/markers', 1)
@@ -92,6 +97,7 @@ class MpcNode(StackNode):
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
         self.subscribe(JointState, 'joint_states', self.on_joints)
         self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
+        self.subscribe(PoseArray, 'footholds', self.on_footholds)
         self.subscribe(Twist, 'cmd_vel', self.on_cmd_vel, raw=False)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.create_timer(0.05, self.watchdog, clock=self.wall_clock)
@@ -100,23 +106,26 @@ class MpcNode(StackNode):
     def _height(self) -> float:
         return self.params['height_m'] or self.robot.nominal_height_m
 
-    @staticmethod
-    def _with_weight(weights, key, value):
-        parts = key.split('.')
-        if parts == ['weights', 'input']:
-            array = np.asarray(value, dtype=float)
-            if array.shape != (3,) or np.any(array <= 0) or not np.all(np.isfinite(array)):
-                raise ConfigError(f'{key} must be 3 finite values > 0, got {list(value)}')
-            return replace(weights, input=array)
-        return weights.with_term(parts[2], list(value), terminal=parts[1] == 'terminal')
+    def _config(self, settings: MpcSettings, preset: str, user: dict) -> GaitMpcConfig:
+        """horizon / dt_s 0: each gait's preset; weights '': each gait's preset; the user's
+        terms on top (validated now: ConfigError names a bad one)."""
+        p = self.params
+        weights = load_weights(preset) if preset else None
+        weights_with_overrides(weights or load_weights('trot'), user)       # validate
+        return GaitMpcConfig(settings, p['horizon'] or None, p['dt_s'] or None, weights, user)
 
-    def _effective_weights(self, gait, preset: str = None, user: dict = None):
-        """The `weights` preset (or the gait's) with the user-set terms on top."""
-        preset = self.params['weights'] if preset is None else preset
-        weights = load_weights(preset or gait.weights)
-        for key, value in (self._user_weights if user is None else user).items():
-            weights = self._with_weight(weights, key, value)
-        return weights
+    @property
+    def weights(self):
+        return self.core.weights
+
+    @property
+    def settings(self) -> MpcSettings:
+        return self.core.settings
+
+    @property
+    def step_ns(self) -> int:
+        """The MPC step = the tick period (the current gait's unless fixed)."""
+        return cv.seconds_to_ns(self.core.dt_s)
 
     def _show_weights(self) -> None:
         """Set the weights.* parameters to the weights in force (one-shot, after the
@@ -146,32 +155,24 @@ class MpcNode(StackNode):
             return SetParametersResult(successful=True)
         user, preset = dict(self._user_weights), self.params['weights']
         settings = {}
-        reweigh = False
         for change in changes:
-            reweigh |= change.name in WEIGHT_KEYS or change.name == 'weights'
             if change.name in WEIGHT_KEYS:
+                key = change.name[len('weights.'):]
                 if len(change.value) == 0:
-                    user.pop(change.name, None)
+                    user.pop(key, None)
                 else:
-                    user[change.name] = list(change.value)
+                    user[key] = list(change.value)
             elif change.name == 'weights':
                 preset = change.value
             elif change.name in ('mu', 'fz_max_factor'):
                 settings[change.name] = change.value
         try:
-            weights = self._effective_weights(self.core.gait, preset, user)
+            config = self._config(replace(self.core.config.settings, **settings), preset, user)
         except (ConfigError, TypeError, ValueError) as err:
             return SetParametersResult(successful=False, reason=str(err))
         self._user_weights = user
-        if reweigh:
-            self.weights = weights
-            self.core.mpc.set_weights(weights)
-            self._schedule_show()
-        if settings:
-            self.settings = replace(self.settings, **settings)
-            self.core.mpc.settings = self.core.settings = self.settings
-            if 'mu' in settings:
-                self.core.ground = replace(self.core.ground, mu=settings['mu'])
+        self.core.configure(config)        # from the next tick (a new mu rebuilds the QP)
+        self._schedule_show()
         for change in changes:
             if change.name in self.params:
                 self.params[change.name] = change.value
@@ -187,6 +188,12 @@ class MpcNode(StackNode):
         plan = cv.contact_plan_from_bytes(data)
         self.plans.add(plan.t_ns, plan.step_ns, plan)
         self.process()
+
+    def on_footholds(self, data: bytes) -> None:
+        t_ns, points = cv.footholds_from_bytes(data)
+        self._footholds[t_ns] = points
+        if len(self._footholds) > 50:
+            del self._footholds[min(self._footholds)]
 
     def on_joints(self, data: bytes) -> None:
         t_ns = cv.stamp_of(data)
@@ -253,66 +260,81 @@ class MpcNode(StackNode):
         plan = self.plans.at(t_ns) if self.lockstep else self.plans.newest()
         stale_plan = plan is None or abs(t_ns - plan.t_ns) > cv.seconds_to_ns(
             self.params['plan_timeout_s'])
-        safe = stale_plan or joints is None or self._estimate_is_stale(t_ns)
         out = None
-        if safe:
+        if not (stale_plan or joints is None or self._estimate_is_stale(t_ns)):
+            out = self._solve(t_ns, estimate, joints, plan)
+        if out is None:
             self.count('safe_stance')
             self.warn_throttled('safe', 'stale or missing estimate, contact plan or joint '
-                                'states: safe stance')
+                                'states (or a plan naming an unknown gait): safe stance')
             forces = self._safe_forces()
             # the estimate may come back in another frame (a restarted estimator starts its
             # odom frame again): the next good tick restarts the reference from it
             self._reset = False
         else:
-            if plan.gait != self.core.gait.name:
-                try:
-                    gait = load_gait(plan.gait)
-                    self.core.set_gait(gait)
-                    self.weights = self._effective_weights(gait)   # the new gait's preset
-                    self.core.mpc.set_weights(self.weights)
-                    self._schedule_show()
-                    self.count('gait_switches')
-                except ConfigError as err:
-                    self.reject('contact_plan', err)
-            state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
-                                   estimate.w_body)
-            if self._last is not None and t_ns - self._last[0] > 3 * self.step_ns:
-                # a gap in the estimates (the estimator died and came back, perhaps in a new
-                # odom frame): the reference restarts from the estimate, never chases the
-                # old one
-                self._reset = False
-                self.count('reference_resets')
-            if not self._reset:
-                self.core.reset(t_ns / cv.NS_PER_S, state)
-                self._reset = True
-            feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
-                estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
-            started = time.perf_counter()
-            out = self.core.update(t_ns / cv.NS_PER_S, state, feet, self.command)
-            if time.perf_counter() - started > self.settings.dt_s:
-                self.count('overtime_ticks')      # longer than its own period (wall)
-            self.last_output = out
-            self._visual = (t_ns, out, estimate.R_world_body)
-            self.count('ticks')
-            if out.mpc.failed:
-                self.count('qp_failures')
-            elif out.mpc.solved:
-                self.count('qp_solved')
-            else:
-                self.count('no_qp_ticks')
             predicted = out.mpc.predicted_forces
             if predicted is not None and np.all(np.isfinite(predicted)):
                 forces = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
                 forces[0] = out.mpc.forces_world
             else:
                 forces = np.repeat(out.mpc.forces_world[None], self.settings.horizon, axis=0)
-        data = cv.grf_bytes(cv.GrfPlan(t_ns, self.step_ns, forces))
+        # the tick's own step (a gait switch may have changed it)
+        step_ns = self.step_ns
+        data = cv.grf_bytes(cv.GrfPlan(t_ns, step_ns, forces))
         self._last = (t_ns, data)
-        self._next_tick = t_ns + self.step_ns
+        self._next_tick = t_ns + step_ns
         self.pub.publish(data)
         self._publish_status(t_ns, plan, out)
         if out is not None:
             self._publish_reference(t_ns, out.reference)
+
+    def _solve(self, t_ns: int, estimate, joints, plan):
+        """One MPC tick on fresh inputs; None when the plan names an unknown gait."""
+        state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
+                               estimate.w_body)
+        if self._last is not None and t_ns - self._last[0] > 3 * self.step_ns:
+            # a gap in the estimates (the estimator died and came back, perhaps in a new odom
+            # frame): the reference restarts from the estimate, never chases the old one
+            self._reset = False
+            self.count('reference_resets')
+        if not self._reset:
+            self.core.reset(t_ns / cv.NS_PER_S, state)
+            self._reset = True
+        feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
+            estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
+        contact = plan.at(t_ns).contact if t_ns < plan.t_ns + plan.horizon_ns \
+            else plan.stance[-1]
+        if self.ground is None:
+            self.ground = GroundPlaneEstimator(feet)
+        ground = self.ground.update(t_ns / cv.NS_PER_S, feet, contact)
+        footholds = self._footholds.get(plan.t_ns)
+        if footholds is None:              # the scheduler's footholds did not come
+            self.count('no_footholds')
+            footholds = feet
+        gait = self.core.gait.name
+        started = time.perf_counter()
+        try:
+            out = self.core.update(t_ns / cv.NS_PER_S, LocomotionInputs(
+                state, feet, self.command, plan, footholds, ground))
+        except ConfigError as err:         # a plan naming an unknown gait
+            self.reject('contact_plan', err)
+            return None
+        if time.perf_counter() - started > self.settings.dt_s:
+            self.count('overtime_ticks')   # longer than its own period (wall)
+        if self.core.gait.name != gait:    # the plan switched the gait: its preset is in
+            self.count('gait_switches')
+            self.rates.expect('published.grf', 1.0 / self.core.dt_s)
+            self._schedule_show()
+        self.last_output = out
+        self._visual = (t_ns, out, estimate.R_world_body)
+        self.count('ticks')
+        if out.mpc.failed:
+            self.count('qp_failures')
+        elif out.mpc.solved:
+            self.count('qp_solved')
+        else:
+            self.count('no_qp_ticks')
+        return out
 
     def _publish_status(self, t_ns: int, plan, out) -> None:
         """Per tick, stamped with the tick, about THIS tick: qp_status 0 solved, 1/2 a
@@ -367,11 +389,12 @@ class MpcNode(StackNode):
             return
         t_ns, out, R_op = self._visual
         if self.pub_markers.get_subscription_count():
-            # footholds_world: the contact point of a stance foot, the next touchdown of a
-            # swing foot (the MPC's lever arms)
+            # feet_world: the MPC's lever arms (stance: the contact point, swing: foothold)
+            footholds = self._footholds.get(max(self._footholds)) if self._footholds \
+                else out.feet_world
             self.pub_markers.publish(tick_markers(
-                t_ns, out.footholds_world, out.mpc.forces_world, out.contact_plan[0],
-                out.footholds_world, self.settings.mu))
+                t_ns, out.feet_world, out.mpc.forces_world, out.contact_plan[0], footholds,
+                self.settings.mu))
         if self.pub_path.get_subscription_count() and out.mpc.predicted_states is not None:
             states = out.mpc.predicted_states
             if self.settings.formulation == 'vecR':

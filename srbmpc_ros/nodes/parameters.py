@@ -174,8 +174,10 @@ SCHEDULER = (
 WEIGHT_TERMS = ('p', 'v', 'R', 'w')
 MPC = (
     ROBOT, MODE, DIAGNOSTICS,
-    Param('horizon', INTEGER, 7, 'MPC horizon (steps); changes the QP structure', (2, 50)),
-    Param('dt_s', DOUBLE, 0.02, 'MPC step (s), also its tick period', (0.002, 0.1)),
+    Param('horizon', INTEGER, 0, "MPC horizon (steps) for every gait; 0: each gait preset's "
+          '(config/gaits.yaml; a switch rebuilds the QP)', (0, 50)),
+    Param('dt_s', DOUBLE, 0.0, 'MPC step (s), also its tick period, for every gait; 0: each '
+          "gait preset's", (0.0, 0.1)),
     Param('formulation', STRING, 'vecR', 'linearization', choices=('vecR', 'eta')),
     Param('solver', STRING, 'daqp', 'QP solver: daqp (condensed, the default) or osqp (sparse)',
           choices=('daqp', 'osqp')),

@@ -1,14 +1,10 @@
-"""core.leg_controller and core.foothold_plan: stance law, swing start, limits, no NaN."""
+"""core.leg_controller: stance law, swing start, limits, no NaN."""
 import numpy as np
 
-from srbmpc_ros.core.foothold_plan import plan_footholds
-from srbmpc_ros.core.footholds import Ground
-from srbmpc_ros.core.gait import load_gait
 from srbmpc_ros.core.joint_command import command_torque
 from srbmpc_ros.core.leg_controller import LegController, LegControllerGains, LegInputs
 from srbmpc_ros.core.leg_kinematics import (LegKinematics, joint_table, nominal_joint_angles,
                                             stance_torques)
-from srbmpc_ros.core.reference import Command
 from srbmpc_ros.core.robot import load_robot
 
 ROBOT = load_robot('panther')
@@ -93,12 +89,3 @@ def test_a_non_finite_leg_is_damped_and_reported():
     np.testing.assert_array_equal(out.command.effort_nm[6:9], 0.0)
     assert np.all(out.command.kd[6:9] > 0.0)
 
-
-def test_footholds_lead_the_hips_along_the_command():
-    gait = load_gait('trot')
-    points = plan_footholds(ROBOT, gait, Ground(), 0.45, P0, np.array([0.3, 0, 0]), np.eye(3),
-                            Command(vx=0.3, height_m=0.2))
-    assert np.all(points[:, 2] == 0.0)
-    hips = ROBOT.hip_positions_body[:, 0]
-    swing = ~gait.contact(0.45)
-    assert np.all(points[swing, 0] > hips[swing])
