@@ -86,12 +86,39 @@ class ContactPlan:
 
     def at(self, t_ns: int) -> ContactState:
         """Contact at t_ns in [t_ns of the plan, end of the plan); raises MessageError
-        outside it."""
-        s = self.sample([t_ns])
-        stance = s.stance[0]
-        swing_progress = np.where(stance, 0.0, s.progress[0])
-        swing_duration = np.where(stance, self.next_swing_s(), s.duration_s[0])
-        return ContactState(stance, swing_progress, swing_duration)
+        outside it. The same as sample([t_ns]) (a test checks it), in plain floats: it runs
+        for every sensor sample in two nodes, where numpy's per-call cost dominates."""
+        offset = int(t_ns) - self.t_ns
+        if offset < 0 or offset >= self.horizon_ns:
+            raise MessageError(f'time {t_ns} ns is outside the plan [{self.t_ns}, '
+                               f'{self.t_ns + self.horizon_ns}) ns')
+        stance_rows, progress_rows, duration_rows, next_swing = self._lists()
+        k = offset // self.step_ns
+        into_s = (offset - k * self.step_ns) / NS_PER_S
+        left_s = self.step_ns / NS_PER_S - into_s
+        has_next = k + 1 < len(stance_rows)
+        stance, swing_progress, swing_duration = [], [], []
+        for i, (down, progress, duration) in enumerate(zip(stance_rows[k], progress_rows[k],
+                                                           duration_rows[k])):
+            progress += into_s / duration
+            if progress >= 1.0 - 1e-9 and has_next:        # the phase ended: hand over
+                down, duration = stance_rows[k + 1][i], duration_rows[k + 1][i]
+                progress = progress_rows[k + 1][i] - left_s / duration
+            progress = min(max(progress, 0.0), 1.0)
+            stance.append(down)
+            swing_progress.append(0.0 if down else progress)
+            swing_duration.append(next_swing[i] if down else duration)
+        return ContactState(np.array(stance, dtype=bool), np.array(swing_progress),
+                            np.array(swing_duration))
+
+    def _lists(self):
+        """stance, progress, duration as nested lists and next_swing_s (once per plan)."""
+        cached = self.__dict__.get('_cached_lists')
+        if cached is None:
+            cached = (self.stance.tolist(), self.progress.tolist(), self.duration_s.tolist(),
+                      self.next_swing_s().tolist())
+            object.__setattr__(self, '_cached_lists', cached)
+        return cached
 
     def next_swing_s(self) -> np.ndarray:
         """(4,) the first swing duration in the plan per leg (a stand: 1 s, never used)."""

@@ -87,3 +87,20 @@ def test_feet_on_a_line_give_no_slope_across_it_and_only_stance_feet_move_the_pl
     assert estimator.update(0.0, raised, np.zeros(4, bool)).height_m == 0.0   # all swinging
     plane = estimator.update(0.1, raised, np.ones(4, bool))
     assert plane.height_at(0.0, 0.0) == pytest.approx(0.05)
+
+
+def test_plan_lookup_at_one_time_is_the_vectorized_sample():
+    """ContactPlan.at (plain floats, the nodes' per-sample path) equals sample()."""
+    from srbmpc_ros.core.gait import load_gait
+    from srbmpc_ros.core.gait_schedule import sample_gait
+    for name in ('trot', 'bound', 'gallop', 'stand'):
+        plan = sample_gait(load_gait(name), 1_230_000_000, 20_000_000, 15)
+        for t_ns in range(plan.t_ns, plan.t_ns + plan.horizon_ns, 1_700_000):
+            state, samples = plan.at(t_ns), plan.sample([t_ns])
+            np.testing.assert_array_equal(state.contact, samples.stance[0])
+            stance = samples.stance[0]
+            np.testing.assert_allclose(state.swing_progress,
+                                       np.where(stance, 0.0, samples.progress[0]), atol=1e-12)
+            np.testing.assert_allclose(state.swing_duration_s,
+                                       np.where(stance, plan.next_swing_s(),
+                                                samples.duration_s[0]), atol=1e-12)
