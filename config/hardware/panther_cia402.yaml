@@ -8,12 +8,12 @@ master_id: 100           # host heartbeat 0x700 + 100
 buses: [can0, can1, can2, can3]   # one per leg, FL FR HL HR
 feedback_layout: compact   # TPDO1 = statusword + position + torque; velocity on the host
 feedback_loss_cycles: 10   # 20 ms at 500 Hz: Python thread jitter on a busy host is ~10 ms
-abort_connection_option: 1   # 0x6007: fault on master heartbeat loss
+abort_connection_option: 1   # 0x6007: fault on master heartbeat loss (0 'none' is refused)
 boot_timeout_s: 1.0
 heartbeat:
-  master_period_s: 0.05
-  drive_period_s: 0.05
-  drive_consumer_timeout_s: 0.2
+  master_period_s: 0.005       # the host's heartbeat; at most half the consumer time
+  drive_period_s: 0.05         # each drive's heartbeat, judged by the host (host_timeout_s)
+  drive_consumer_timeout_s: 0.02   # 0x1016: the drive stops 20 ms after the host (<= 20 ms)
   host_timeout_s: 0.25
 defaults:
   counts_per_rev: 16384

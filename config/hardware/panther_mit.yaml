@@ -7,6 +7,9 @@ bitrate: 1000000
 master_id: 0              # CAN_MASTER: replies come on id 0
 buses: [can0, can1, can2, can3]
 feedback_loss_cycles: 10   # 20 ms at 500 Hz: Python thread jitter on a busy host is ~10 ms
+# The firmware's CAN_TIMEOUT (set in its serial setup menu, not over CAN [verify]): the motor
+# goes limp (kp = kd = t = 0) this long after the last command. Must be <= 20 ms.
+can_timeout_s: 0.02
 defaults:
   velocity_limit_radps: 25.0
   damping_kd: 0.8

@@ -108,8 +108,9 @@ class HostStateMachine:
             word = CW_ENABLE_OPERATION
         else:                                    # quick stop active: back through disabled
             word = CW_DISABLE_VOLTAGE
-        if state not in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
-            self._reset_phase = 0                # nothing to reset
+        if state not in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE,
+                         DriveState.UNKNOWN):
+            self._reset_phase = 0                # nothing to reset (unknown: wait and see)
         self.last_controlword = word
         return word
 

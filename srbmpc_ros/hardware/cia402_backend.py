@@ -1,10 +1,11 @@
 """CiA 402 master: bring-up over SDO, then SYNC-driven cyclic exchange with hand-packed PDOs.
 
-Per cycle and bus: RPDO1 (controlword + target torque) of each drive, then SYNC; the drives
-answer with TPDO1(/TPDO2) read in the next cycle (one cycle of lag). The master heartbeat
-(0x700 + master_id) goes out every master_heartbeat_period_s; each drive's heartbeat is
-consumed. With the compact layout the joint velocity is differentiated on the host from
-successive positions over the SYNC period.
+Per cycle and bus: RPDO1 (controlword + target torque) of each drive, the master heartbeat
+(0x700 + master_id, every master_heartbeat_period_s, before the SYNC so that a drive sees it
+before it answers), then SYNC; the drives answer with TPDO1(/TPDO2) read in the next cycle
+(one cycle of lag), sampled at the SYNC. Each drive's heartbeat is consumed. With the
+compact layout the joint velocity is differentiated on the host from successive positions
+over the SYNC period.
 """
 import time
 from typing import Dict, List, Optional, Sequence
@@ -75,6 +76,7 @@ class Cia402Backend(DriveBackend):
             worker.send_or_raise(*c.nmt_frame(c.NMT_START, joint.node_id))
             j = self.index[joint.name]
             self.machines[j] = c.HostStateMachine()
+            self.drive_state[j] = c.DriveState.UNKNOWN    # until its first TPDO says
             self._prev_counts[j] = None
             self.last_heartbeat_s[j] = np.nan     # set to the first read's time
             self._rebooted[j] = None
@@ -138,7 +140,7 @@ class Cia402Backend(DriveBackend):
                 self._decode(j, joint, statusword, counts, permille, velocity)
             for item in worker.take_events():
                 self._event(channel, item)
-        self._count_fresh(fresh)
+        sample_t_s = self._count_fresh(fresh, t_s)
         self._since_prev = np.where(fresh, 1, self._since_prev + 1)
         bus_faults = self._bus_faults_per_joint()
         faults: List[Optional[str]] = []
@@ -146,7 +148,8 @@ class Cia402Backend(DriveBackend):
             faults.append(bus_faults[j] or self._drive_fault(j, t_s))
             self._emcy_fault[j] = None         # an EMCY is an event: reported once
         enabled = np.array([s is c.DriveState.OPERATION_ENABLED for s in self.drive_state])
-        return Feedback(self.q.copy(), self.qd.copy(), self.tau.copy(), fresh, faults, enabled)
+        return Feedback(self.q.copy(), self.qd.copy(), self.tau.copy(), fresh, faults, enabled,
+                        sample_t_s)
 
     def _decode(self, j, joint, statusword, counts, permille, velocity) -> None:
         self.statusword[j] = statusword
@@ -204,7 +207,8 @@ class Cia402Backend(DriveBackend):
         return None
 
     def write(self, t_s: float, modes: Sequence[JointMode], targets: JointTargets) -> None:
-        heartbeat = t_s - self._last_master_hb_s >= self.config.master_heartbeat_period_s
+        # (a microsecond of slack: cycle times summed in floating point)
+        heartbeat = t_s - self._last_master_hb_s >= self.config.master_heartbeat_period_s - 1e-6
         if heartbeat:
             self._last_master_hb_s = t_s
         for channel in self.workers:
@@ -216,14 +220,14 @@ class Cia402Backend(DriveBackend):
                 torque = c.target_torque_permille(joint, targets.effort_nm[j]) \
                     if modes[j] is not JointMode.OFF else 0
                 self._send(channel, c.RPDO_BASE[0] + joint.node_id, c.pack_rpdo1(word, torque))
-            self._send(channel, *c.sync_frame())
             if heartbeat:
                 self._send(channel, *c.heartbeat_frame(self.config.master_id, c.HB_OPERATIONAL))
-        self._end_write()
+            self._send(channel, *c.sync_frame())
+        self._end_write(t_s)
 
-    def feedback_keys(self, channel: str) -> List[object]:
+    def feedback_keys(self, joint) -> List[object]:
         tpdos = c.TPDO_BASE[:1] if self.config.feedback_layout == 'compact' else c.TPDO_BASE[:2]
-        return [base + j.node_id for j in self.config.joints_on(channel) for base in tpdos]
+        return [base + joint.node_id for base in tpdos]
 
     def request_fault_reset(self) -> None:
         for machine in self.machines:

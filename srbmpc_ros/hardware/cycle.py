@@ -1,9 +1,21 @@
-"""A fixed-rate cycle thread sleeping to absolute deadlines, with period statistics.
+"""A fixed-rate cycle thread sleeping to absolute deadlines, with period statistics and a
+watchdog that reports the cycle dead.
 
 Never spin-waits (a spin starves every other Python thread through the GIL): it sleeps to
 deadline k * period from the start, and re-phases after an overrun of more than one period
 instead of bursting to catch up.
+
+Death (with `on_dead`): an exception in the step is reported at once from the cycle thread;
+a stall is found by a watchdog thread that wakes every period and counts its wake-ups at
+which no step has completed since the previous one: at `stall_cycles` such wake-ups in a row
+(default 2: two missed cycles) the cycle is dead, i.e. between one and two periods after
+the stalled step began (later only if the watchdog itself is held up). Counting wake-ups
+rather than comparing clock times means a stall of the whole process (both threads
+descheduled) is not mistaken for a dead cycle: after it the cycle thread, overdue, runs
+before the watchdog's next wake-up. Once dead, the runner never steps again (a stalled step that returns is the last);
+`on_dead(reason)` is called exactly once.
 """
+import contextlib
 import threading
 import time
 from dataclasses import dataclass
@@ -49,32 +61,78 @@ class PeriodRecorder:
                          float(periods.max()), self.overruns)
 
 
+class StallCounter:
+    """The watchdog's rule, pure: `check(completed)` at each wake-up with the number of steps
+    completed so far; True once `stall_cycles` wake-ups in a row saw no new completion."""
+
+    def __init__(self, stall_cycles: int = 2):
+        if stall_cycles < 1:
+            raise ValueError(f'stall_cycles must be >= 1, got {stall_cycles}')
+        self.stall_cycles = stall_cycles
+        self._seen = -1
+        self.missed = 0
+
+    def check(self, completed: int) -> bool:
+        self.missed = self.missed + 1 if completed == self._seen else 0
+        self._seen = completed
+        return self.missed >= self.stall_cycles
+
+    def reset(self) -> None:
+        self._seen, self.missed = -1, 0
+
+
 class CycleRunner:
-    """Calls `step(t_s)` at `rate_hz` from its own thread (clock: time.monotonic, s)."""
+    """Calls `step(t_s)` at `rate_hz` from its own thread (clock: time.monotonic, s).
+
+    on_dead(reason): see the module docstring (None: no watchdog, an exception just ends
+    the thread and stop() re-raises it). `held()`: a context in which the watchdog does not
+    count (the owner blocks the step on purpose, e.g. while reconfiguring a bus).
+    """
 
     def __init__(self, step: Callable[[float], None], rate_hz: float,
-                 clock: Callable[[], float] = time.monotonic, name: str = 'hardware-cycle'):
+                 clock: Callable[[], float] = time.monotonic, name: str = 'hardware-cycle',
+                 on_dead: Optional[Callable[[str], None]] = None, stall_cycles: int = 2):
         self._step, self.period_s, self._clock = step, 1.0 / rate_hz, clock
         self.recorder = PeriodRecorder()
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
+        self._watchdog: Optional[threading.Thread] = None
         self._name = name
+        self._on_dead = on_dead
+        self._stall = StallCounter(stall_cycles)
+        self._death_lock = threading.Lock()
+        self._holds = 0
+        self.completed = 0
         self.error: Optional[BaseException] = None
+        self.dead_reason: Optional[str] = None
+        self.dead_at_s: Optional[float] = None       # runner clock
+        self.last_step_s: Optional[float] = None     # start of the last step begun
+
+    @property
+    def dead(self) -> bool:
+        return self.dead_reason is not None
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
+        if self._on_dead is not None:
+            self._watchdog = threading.Thread(target=self._watch, name=f'{self._name}-watchdog',
+                                              daemon=True)
+            self._watchdog.start()
 
     def _run(self) -> None:
         deadline = self._clock()
-        while not self._stop.is_set():
+        while not self._stop.is_set() and not self.dead:
             now = self._clock()
             self.recorder.record(now)
+            self.last_step_s = now
             try:
                 self._step(now)
             except BaseException as err:   # noqa: BLE001  (kept and re-raised by stop())
                 self.error = err
+                self._die(f'the control cycle raised {type(err).__name__}: {err}')
                 return
+            self.completed += 1
             deadline += self.period_s
             delay = deadline - self._clock()
             if delay < -self.period_s:
@@ -83,13 +141,49 @@ class CycleRunner:
             elif delay > 0:
                 time.sleep(delay)
 
+    def _watch(self) -> None:
+        while not self._stop.wait(self.period_s):
+            if self.dead:
+                return
+            if self._holds:
+                self._stall.reset()
+                continue
+            if self._stall.check(self.completed):
+                since = '' if self.last_step_s is None else \
+                    f' (the last began {self._clock() - self.last_step_s:.3f} s ago)'
+                self._die(f'the control cycle stalled: no cycle completed in '
+                          f'{self._stall.stall_cycles} watchdog periods of '
+                          f'{self.period_s * 1e3:g} ms{since}')
+                return
+
+    def _die(self, reason: str) -> None:
+        with self._death_lock:
+            if self.dead or self._stop.is_set():
+                return
+            self.dead_reason, self.dead_at_s = reason, self._clock()
+        if self._on_dead is not None:
+            self._on_dead(reason)
+
+    @contextlib.contextmanager
+    def held(self):
+        """Suspend stall detection while the owner blocks the step on purpose."""
+        with self._death_lock:
+            self._holds += 1
+        try:
+            yield
+        finally:
+            with self._death_lock:
+                self._holds -= 1
+
     def stats(self) -> LoopStats:
         return self.recorder.stats()
 
-    def stop(self) -> None:
-        """Stop and join; re-raises an exception the step raised (bugs crash loudly)."""
+    def stop(self, raise_error: bool = True) -> None:
+        """Stop and join; re-raises an exception the step raised (bugs crash loudly) unless
+        raise_error is False (the owner reported it through on_dead already)."""
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        if self.error is not None:
+        for thread in (self._thread, self._watchdog):
+            if thread is not None and thread is not threading.current_thread():
+                thread.join(timeout=2.0)
+        if raise_error and self.error is not None:
             raise self.error

@@ -26,6 +26,7 @@ class Feedback:
     fresh: np.ndarray                       # bool: a frame arrived this cycle
     faults: List[Optional[str]]             # present fault condition / new event per joint
     enabled: np.ndarray                     # bool: drive powered (op enabled / motor mode)
+    sample_t_s: float = 0.0                 # when the drives sampled it (backend clock, s)
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,8 @@ class DriveBackend:
                  'bus_off': 0} for ch in config.buses}
         self._tx_fail_streak = {ch: 0 for ch in config.buses}
         self._tx_failed_cycle = {ch: False for ch in config.buses}
+        self._written_s: Optional[float] = None     # time of the last cycle's frames
+        self._sample_t_s = 0.0
 
     # --- bus events ------------------------------------------------------------------------
     def _bus_event(self, channel: str, item) -> None:
@@ -97,8 +100,10 @@ class DriveBackend:
         if not self.workers[channel].send(arbitration_id, data):
             self._tx_failed_cycle[channel] = True
 
-    def _end_write(self) -> None:
-        """Per bus: a transmit failure in N consecutive cycles is a bus fault."""
+    def _end_write(self, t_s: float) -> None:
+        """Per bus: a transmit failure in N consecutive cycles is a bus fault. Records t_s as
+        the time the drives' next answers sample (CiA 402 SYNC, MIT command)."""
+        self._written_s = t_s
         for channel, failed in self._tx_failed_cycle.items():
             self._tx_fail_streak[channel] = self._tx_fail_streak[channel] + 1 if failed else 0
             self._tx_failed_cycle[channel] = False
@@ -110,9 +115,14 @@ class DriveBackend:
     def _bus_faults_per_joint(self) -> List[Optional[str]]:
         return [self.bus_fault[self.bus_of[j]] for j in range(self.n)]
 
-    def _count_fresh(self, fresh: np.ndarray) -> None:
+    def _count_fresh(self, fresh: np.ndarray, t_s: float) -> float:
+        """Count misses; returns the sample time of this read's feedback: the time of the
+        frames the drives answered (the previous write), kept while nothing fresh came."""
         self.missed = np.where(fresh, 0, self.missed + 1)
         self.missed_total += ~fresh
+        if fresh.any():
+            self._sample_t_s = t_s if self._written_s is None else self._written_s
+        return self._sample_t_s
 
     def _feedback_lost(self, j: int) -> Optional[str]:
         if self.missed[j] >= self.config.feedback_loss_cycles:
@@ -148,16 +158,21 @@ class DriveBackend:
     def write(self, t_s: float, modes: Sequence[JointMode], targets: JointTargets) -> None:
         raise NotImplementedError
 
-    def feedback_keys(self, channel: str) -> List[object]:
-        """The latest-value keys one cycle's feedback fills on a bus."""
+    def feedback_keys(self, joint) -> List[object]:
+        """The latest-value keys one cycle's feedback of `joint` (a JointConfig) fills."""
         raise NotImplementedError
 
-    def wait_feedback(self, timeout_s: float) -> bool:
-        """Block until this cycle's feedback from every drive has arrived (lock-step)."""
+    def wait_feedback(self, timeout_s: float, names: Optional[Sequence[str]] = None) -> bool:
+        """Block (wall clock, up to timeout_s) until this cycle's feedback from every drive
+        (or from the joints `names`) has arrived (lock-step)."""
         deadline = time.monotonic() + timeout_s
-        return all(worker.wait_latest(self.feedback_keys(channel),
-                                      max(0.0, deadline - time.monotonic()))
-                   for channel, worker in self.workers.items())
+        wanted = set(self.names if names is None else names)
+        for channel, worker in self.workers.items():
+            keys = [key for joint in self.config.joints_on(channel) if joint.name in wanted
+                    for key in self.feedback_keys(joint)]
+            if keys and not worker.wait_latest(keys, max(0.0, deadline - time.monotonic())):
+                return False
+        return True
 
     def request_fault_reset(self) -> None:
         """Ask faulted drives to reset (rising edge etc.); outcome seen in later reads."""

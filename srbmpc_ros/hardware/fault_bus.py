@@ -2,7 +2,8 @@
 
 Faults, all switchable at run time from another thread:
     drop_rx_ids / drop_rx_all: received frames silently lost (a drive "stops answering");
-    delay_rx_s: received frames held back this long (late feedback);
+    delay_rx_s: received frames held back this long on `clock` (late feedback; the wall
+        clock by default, the test's injected time when a test owns the time);
     duplicate_rx: every received frame delivered twice;
     fail_recv: recv raises CanOperationError (a dead adapter / interface gone down);
     enobufs_sends: the next N sends raise CanOperationError(ENOBUFS) as SocketCAN does when
@@ -15,7 +16,7 @@ import heapq
 import itertools
 import threading
 import time
-from typing import Optional, Set, Tuple
+from typing import Callable, Optional, Set, Tuple
 
 import can
 
@@ -25,8 +26,10 @@ from .bus import CAN_ERR_BUSOFF
 class FaultInjectingBus(can.BusABC):
     """Wraps `inner`; everything not faulted passes through unchanged."""
 
-    def __init__(self, inner: can.BusABC, **kwargs):
+    def __init__(self, inner: can.BusABC, clock: Callable[[], float] = time.monotonic,
+                 **kwargs):
         self.inner = inner
+        self._clock = clock
         self.channel_info = f'fault-injecting({getattr(inner, "channel_info", "?")})'
         self._lock = threading.Lock()
         self.drop_rx_ids: Set[int] = set()
@@ -58,11 +61,16 @@ class FaultInjectingBus(can.BusABC):
                                             'available', errno.ENOBUFS)
         self.inner.send(msg, timeout)
 
+    def held_due(self, t_s: float) -> int:
+        """How many delayed frames due by t_s (on `clock`) are still held back."""
+        with self._lock:
+            return sum(1 for due, _seq, _msg in self._held if due <= t_s)
+
     def _due(self) -> Optional[can.Message]:
         with self._lock:
             if self._error_frames:
                 return self._error_frames.pop(0)
-            if self._held and self._held[0][0] <= time.monotonic():
+            if self._held and self._held[0][0] <= self._clock():
                 return heapq.heappop(self._held)[2]
         return None
 
@@ -84,12 +92,12 @@ class FaultInjectingBus(can.BusABC):
                         msg = None
                     elif self.delay_rx_s > 0:
                         self.delayed += 1
-                        heapq.heappush(self._held, (time.monotonic() + self.delay_rx_s,
+                        heapq.heappush(self._held, (self._clock() + self.delay_rx_s,
                                                     next(self._seq), msg))
                         msg = None
                     elif self.duplicate_rx:
                         self.duplicated += 1
-                        heapq.heappush(self._held, (0.0, next(self._seq), msg))
+                        heapq.heappush(self._held, (-float('inf'), next(self._seq), msg))
                 if msg is not None:
                     return msg, False
             if deadline is not None and time.monotonic() >= deadline:

@@ -14,6 +14,13 @@ All joint quantities are joint side in the config's joint order (JOINT_NAMES).
 Lock-step (a simulator owning time and the emulated motors): pass the simulator's clock as
 `clock`, call `cycle(t)` then `wait_feedback()` each step; frame arrival stamps and cycle
 times then share one time base.
+
+Fail-closed inputs: the IMU orientation (`set_orientation`, from a message validated by the
+caller, e.g. nodes.conversions.imu_from_msg; invalid ones reported with `reject_orientation`
+and counted) is needed to enable, and while powered an orientation older than imu_timeout_s
+is a tilt fault. A dead control cycle (`cycle_died`, from the CycleRunner's watchdog) latches
+FAULT at once without waiting for the cycle's lock; the drives, no longer hearing the host,
+reach their safe state by their own timeout (HardwareConfig.drive_timeout_s <= 20 ms).
 """
 import threading
 import time
@@ -24,78 +31,36 @@ import can
 import numpy as np
 
 from ..core.joint_command import JointCommand, command_torque, validate_joint_command
-from ..errors import ConfigError, HardwareError, MessageError
+from ..errors import HardwareError, MessageError
 from . import cia402_backend, mit_backend
 from .bus import BusWorker, open_bus
-from .bus_load import DEFAULT_MAX_BUS_LOAD, check_bus_load
+from .bus_load import check_bus_load
 from .cycle import PeriodRecorder
 from .drive_backend import DriveBackend, Feedback, JointTargets
 from .joint_config import HardwareConfig
+from .orientation import OrientationInput
 from .safety import JointMode, RobotState, SafetyInputs, SafetyLimits, SafetySupervisor
+from .settings import InterfaceSettings, check_drive_timeout, command_gains
 
+__all__ = ['HardwareInterface', 'InterfaceSettings', 'JointStateSample', 'command_gains']
 
-@dataclass(frozen=True)
-class InterfaceSettings:
-    """Rates in Hz, times in s, tilt in rad, bus load as a share of the bitrate."""
-
-    rate_hz: float = 500.0
-    command_timeout_s: float = 0.1
-    damping_hold_s: float = 2.0
-    enable_timeout_s: float = 1.0
-    max_bus_load: float = DEFAULT_MAX_BUS_LOAD
-    max_tilt_rad: float = 0.8
-    imu_timeout_s: float = 0.5
-    estop_action: str = 'damp'
-    reset_timeout_s: float = 0.5
-
-    def __post_init__(self):
-        if not 1.0 <= self.rate_hz <= 4000.0:
-            raise ConfigError(f'rate_hz must be in [1, 4000] Hz, got {self.rate_hz}')
-        if self.estop_action not in ('damp', 'disable'):
-            raise ConfigError(f"estop_action must be 'damp' or 'disable', got "
-                              f"{self.estop_action!r}")
-        for name in ('command_timeout_s', 'damping_hold_s', 'enable_timeout_s', 'max_bus_load',
-                     'max_tilt_rad', 'imu_timeout_s', 'reset_timeout_s'):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
+#: wall seconds a caller outside the cycle waits for the cycle's lock before answering
+#: without it (the cycle may be stalled holding it)
+LOCK_WAIT_S = 0.1
 
 
 @dataclass(frozen=True)
 class JointStateSample:
-    """Measured joint state at t_s (interface clock, s): rad, rad/s, N m, shape (n,)."""
+    """Measured joint state sampled at t_s (interface clock, s: when the drives sampled it,
+    the time of the SYNC / command they answered): rad, rad/s, N m, shape (n,). `cycle`
+    counts the control cycles up to the one that read it (0: none yet)."""
 
     t_s: float
     names: Tuple[str, ...]
     q_rad: np.ndarray
     qd_radps: np.ndarray
     tau_nm: np.ndarray
-
-
-def command_gains(config: HardwareConfig, robot_joints: Optional[dict] = None
-                  ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(kp, kd, tau_max) of the command law, shape (n,), in the config's joint order.
-
-    The robot description's `joints.<name>.command_kp / command_kd / torque_limit_nm` (the
-    law's source for every backend, see core.joint_command) win where given; otherwise the
-    hardware YAML's values. tau_max never exceeds the hardware's torque_limit_nm.
-    """
-    robot_joints = robot_joints or {}
-    kp, kd, limit = [], [], []
-    for joint in config.joints:
-        entry = robot_joints.get(joint.name) or {}
-        if not isinstance(entry, dict):
-            raise ConfigError(f'robot description joints.{joint.name} must be a mapping')
-        try:
-            kp.append(float(entry.get('command_kp', joint.command_kp)))
-            kd.append(float(entry.get('command_kd', joint.command_kd)))
-            limit.append(min(float(entry.get('torque_limit_nm', joint.torque_limit_nm)),
-                             joint.torque_limit_nm))
-        except (TypeError, ValueError) as err:
-            raise ConfigError(f'robot description joints.{joint.name}: {err}') from err
-    gains = tuple(np.array(v) for v in (kp, kd, limit))
-    if not all(np.all(np.isfinite(g)) and np.all(g >= 0) for g in gains):
-        raise ConfigError(f'command gains must be finite and >= 0, got {gains}')
-    return gains
+    cycle: int = 0
 
 
 class HardwareInterface:
@@ -103,9 +68,11 @@ class HardwareInterface:
     `robot_joints`: the robot description's `joints` section (see command_gains).
 
     Raises ConfigError at construction when the configured layout exceeds max_bus_load at
-    rate_hz (message gives the load), HardwareError when a bus cannot be opened. `start()`
-    brings the drives up (HardwareError / HardwareTimeout). Thread-safe: the cycle thread
-    and the node's callbacks share one lock.
+    rate_hz (message gives the load) or when rate_hz cannot keep the drives alive within
+    their own timeout, HardwareError when a bus cannot be opened. `start()` brings the
+    drives up (HardwareError / HardwareTimeout). Thread-safe: the cycle holds one lock;
+    inputs (commands, orientation) go through a second, short one, and `read()` takes
+    none, so a cycle stalled holding its lock does not block them.
     """
 
     def __init__(self, config: HardwareConfig, bus_factory: Callable[[str], can.BusABC],
@@ -114,6 +81,7 @@ class HardwareInterface:
                  robot_joints: Optional[dict] = None):
         self.config, self.settings, self._clock = config, settings, clock
         self.bus_loads = check_bus_load(config, settings.rate_hz, settings.max_bus_load)
+        check_drive_timeout(config, settings.rate_hz)
         self.names = config.joint_names
         self.n = len(self.names)
         joints = config.joints
@@ -140,14 +108,17 @@ class HardwareInterface:
             settings.damping_hold_s, settings.enable_timeout_s, settings.max_tilt_rad,
             settings.estop_action))
         self._lock = threading.RLock()
+        self._inputs = threading.Lock()
         self._command: Optional[JointCommand] = None
         self._command_s: Optional[float] = None
         self.commands_accepted = self.commands_rejected = 0
         self.last_rejection = ''
-        self._roll_pitch: Optional[Tuple[float, float]] = None
-        self._roll_pitch_s = -np.inf
+        self.orientation = OrientationInput(settings.imu_timeout_s)
         self._feedback: Optional[Feedback] = None
-        self._feedback_s = 0.0
+        self._sample = JointStateSample(0.0, self.names, np.zeros(self.n), np.zeros(self.n),
+                                        np.zeros(self.n))
+        #: why the control cycle is dead (set by cycle_died), None while it lives
+        self.cycle_fault: Optional[str] = None
         self._modes: Tuple[JointMode, ...] = (JointMode.OFF,) * self.n
         self._tau_out = np.zeros(self.n)
         self._reset_deadline: Optional[float] = None
@@ -175,39 +146,67 @@ class HardwareInterface:
         return self
 
     def close(self) -> None:
-        """Disable every drive and close the buses."""
-        with self._lock:
+        """Disable every drive and close the buses (after waiting up to 1 s for the cycle's
+        lock: a cycle stalled holding it does not keep the buses open)."""
+        locked = self._lock.acquire(timeout=1.0)
+        try:
             self.backend.shutdown()
+        finally:
+            if locked:
+                self._lock.release()
 
     def now(self) -> float:
         return self._clock()
 
     # --- the cycle -------------------------------------------------------------------------
     def cycle(self, t_s: Optional[float] = None) -> None:
-        """One control cycle (see the module docstring)."""
+        """One control cycle (see the module docstring). Does nothing once the cycle was
+        declared dead (a stalled cycle that resumes must not drive the robot again)."""
         t = self._clock() if t_s is None else t_s
         with self._lock:
+            if self.cycle_fault:
+                return
             self.recorder.record(t)
             self.cycles += 1
             feedback = self.backend.read(t)
-            self._feedback, self._feedback_s = feedback, t
-            tilt = self._roll_pitch if t - self._roll_pitch_s <= self.settings.imu_timeout_s \
-                else None
+            self._feedback = feedback
+            self._sample = JointStateSample(feedback.sample_t_s, self.names, feedback.q_rad,
+                                            feedback.qd_radps, feedback.tau_nm, self.cycles)
+            with self._inputs:
+                command, command_s = self._command, self._command_s
+            tilt, imu_status = self.orientation.status(t)
             out = self.safety.update(SafetyInputs(t, feedback.q_rad, feedback.qd_radps,
                                                   feedback.faults, feedback.enabled,
-                                                  self._command_s, tilt))
+                                                  command_s, tilt, imu_status))
             self._modes = out.modes
             self._finish_reset(t)
-            targets = self._targets(out.modes, feedback)
+            targets = self._targets(out.modes, feedback, command)
             self._tau_out = targets.effort_nm
-            self.backend.write(t, out.modes, targets)
+            if not self.cycle_fault:
+                self.backend.write(t, out.modes, targets)
 
-    def _targets(self, modes: Sequence[JointMode], fb: Feedback) -> JointTargets:
+    def cycle_died(self, reason: str) -> None:
+        """The control cycle is dead (the CycleRunner's watchdog: an exception, or a stall).
+        Latches FAULT now: `state` reads fault at once, and the supervisor enters FAULT too
+        if the cycle's lock frees within LOCK_WAIT_S (a stalled cycle may hold it). Nothing
+        is sent to the drives any more: their own timeouts take them to their safe state.
+        Only a restart clears it."""
+        self.cycle_fault = reason
+        if self._lock.acquire(timeout=LOCK_WAIT_S):
+            try:
+                self.safety.external_fault(self._clock(), f'control cycle dead: {reason}')
+            finally:
+                self._lock.release()
+
+    def _targets(self, modes: Sequence[JointMode], fb: Feedback,
+                 cmd: Optional[JointCommand]) -> JointTargets:
+        """CiA 402: the law on the host (command gains, else the description gains). MIT: the
+        motor runs it with the command's gains when it has them, else the description's
+        (the backend clamps them to the joint's mit_ranges)."""
         command = np.array([m is JointMode.COMMAND for m in modes])
         damp = np.array([m is JointMode.DAMP for m in modes])
         zeros = np.zeros(self.n)
         tau_damp = np.clip(-self.damping_kd * fb.qd_radps, -self.torque_limit, self.torque_limit)
-        cmd = self._command
         if cmd is None or not command.any():
             return JointTargets(np.where(damp, 0.0 if self.backend.pd_on_drive else tau_damp,
                                          0.0), zeros, zeros, zeros,
@@ -220,10 +219,11 @@ class HardwareInterface:
         has_q, has_qd = cmd.q_des_rad is not None, cmd.qd_des_radps is not None
         q_des = np.clip(cmd.q_des_rad, self.position_min, self.position_max) if has_q else zeros
         qd_des = cmd.qd_des_radps if has_qd else zeros
+        kp, kd = (self.kp, self.kd) if cmd.kp is None else (cmd.kp, cmd.kd)
         return JointTargets(np.where(command, effort, 0.0), np.where(command, q_des, 0.0),
                             np.where(command, qd_des, 0.0),
-                            np.where(command, self.kp if has_q else 0.0, 0.0),
-                            np.where(command, self.kd if has_qd else 0.0,
+                            np.where(command, kp if has_q else 0.0, 0.0),
+                            np.where(command, kd if has_qd else 0.0,
                                      np.where(damp, self.damping_kd, 0.0)))
 
     # --- inputs ----------------------------------------------------------------------------
@@ -240,31 +240,26 @@ class HardwareInterface:
         try:
             command = validate_joint_command(self.names, names, position, velocity, effort)
         except MessageError as err:
-            with self._lock:
+            with self._inputs:
                 self.commands_rejected += 1
                 self.last_rejection = str(err)
             return False, str(err)
-        with self._lock:
+        with self._inputs:
             self._command, self._command_s = command, t
             self.commands_accepted += 1
         return True, 'accepted'
 
-    def write(self, command: JointCommand, t_s: Optional[float] = None) -> None:
-        """Make an already validated command (core.joint_command, joint order) the one in
-        force, arriving at t_s (interface clock; default now)."""
-        if command.effort_nm.shape != (self.n,):
-            raise MessageError(f'command has {command.effort_nm.size} efforts, expected {self.n}')
-        with self._lock:
-            self._command = command
-            self._command_s = self._clock() if t_s is None else t_s
-            self.commands_accepted += 1
-
     def set_orientation(self, roll_rad: float, pitch_rad: float,
                         t_s: Optional[float] = None) -> None:
-        """Body roll and pitch (rad) from the IMU, for the tilt limit."""
-        with self._lock:
-            self._roll_pitch = (float(roll_rad), float(pitch_rad))
-            self._roll_pitch_s = self._clock() if t_s is None else t_s
+        """Body roll and pitch (rad) from a validated IMU orientation, arriving at t_s
+        (interface clock; default now), for the tilt limit (see orientation.py). Raises
+        MessageError (and counts the rejection) for a non-finite angle."""
+        self.orientation.accept(roll_rad, pitch_rad, self._clock() if t_s is None else t_s)
+
+    def reject_orientation(self, reason: str) -> None:
+        """An IMU message was invalid (e.g. a NaN or all-zero quaternion): counted; it does
+        not refresh the orientation, and until a valid one arrives enabling is refused."""
+        self.orientation.reject(reason)
 
     def set_estop(self, active: bool, t_s: Optional[float] = None) -> None:
         with self._lock:
@@ -272,8 +267,13 @@ class HardwareInterface:
 
     # --- requests --------------------------------------------------------------------------
     def enable(self, t_s: Optional[float] = None) -> Tuple[bool, str]:
-        """Request operation; drives come up over the next cycles (state ENABLING)."""
+        """Request operation; drives come up over the next cycles (state ENABLING). Refused
+        (with the reason) without recent feedback from every drive, without a valid IMU
+        orientation received within imu_timeout_s (or when the newest IMU message was
+        invalid), outside the limits, or once the control cycle is dead."""
         t = self._clock() if t_s is None else t_s
+        if self.cycle_fault:
+            return False, f'refusing to enable: the control cycle is dead ({self.cycle_fault})'
         with self._lock:
             fb = self._feedback
             # fresh within the last few cycles: a cycle right after a stall sees nothing new
@@ -282,9 +282,8 @@ class HardwareInterface:
                 stale = list(self.names) if fb is None else \
                     [n for n, ok in zip(self.names, recent, strict=True) if not ok]
                 return False, f'refusing to enable: no recent feedback from {stale}'
-            tilt = self._roll_pitch if t - self._roll_pitch_s <= self.settings.imu_timeout_s \
-                else None
-            return self.safety.request_enable(t, fb.q_rad, tilt)
+            tilt, imu_status = self.orientation.for_enable(t)
+            return self.safety.request_enable(t, fb.q_rad, tilt, imu_status)
 
     def disable(self, t_s: Optional[float] = None) -> None:
         with self._lock:
@@ -295,6 +294,10 @@ class HardwareInterface:
         reconfigured now; drive fault resets go out over the next cycles and the outcome
         lands in `reset_result` (the robot is then DISABLED or still FAULT)."""
         t = self._clock() if t_s is None else t_s
+        if self.cycle_fault:
+            self.reset_result = (False, f'the control cycle is dead ({self.cycle_fault}): '
+                                        f'restart the node')
+            return self.reset_result
         with self._lock:
             if self.safety.estop_input:
                 self.reset_result = (False, 'e-stop is still pressed: release it before reset')
@@ -321,11 +324,13 @@ class HardwareInterface:
             self._reset_deadline = None
             self.reset_result = self.safety.request_reset(t, healthy)
 
-    def wait_feedback(self, timeout_s: float = 0.1) -> bool:
+    def wait_feedback(self, timeout_s: float = 0.1,
+                      names: Optional[Sequence[str]] = None) -> bool:
         """Lock-step (e.g. a simulator driving the emulators on sim time): after `cycle(t)`,
-        block until every drive's answer to it has arrived, so the next cycle misses
-        nothing and the emulated motors have applied this cycle's torques."""
-        return self.backend.wait_feedback(timeout_s)
+        block (wall clock, up to timeout_s) until every drive's answer to it (or the answers
+        of the joints `names`) has arrived, so the next cycle misses nothing and the
+        emulated motors have applied this cycle's torques."""
+        return self.backend.wait_feedback(timeout_s, names)
 
     def wait_reset(self, timeout_s: float = 1.0) -> Tuple[bool, str]:
         """Block (wall clock) until the requested reset has an outcome (cycle thread running)."""
@@ -349,48 +354,64 @@ class HardwareInterface:
     # --- outputs ---------------------------------------------------------------------------
     @property
     def state(self) -> RobotState:
-        return self.safety.state
+        return RobotState.FAULT if self.cycle_fault else self.safety.state
 
     @property
     def modes(self) -> Tuple[JointMode, ...]:
         return self._modes
 
     def read(self) -> JointStateSample:
-        """The latest measured joint state (zeros before the first cycle)."""
-        with self._lock:
-            fb = self._feedback
-            if fb is None:
-                zeros = np.zeros(self.n)
-                return JointStateSample(0.0, self.names, zeros, zeros.copy(), zeros.copy())
-            return JointStateSample(self._feedback_s, self.names, fb.q_rad, fb.qd_radps,
-                                    fb.tau_nm)
+        """The latest measured joint state (zeros and cycle 0 before the first cycle); takes
+        no lock."""
+        return self._sample
 
     def diagnostics(self) -> Dict[str, object]:
-        """Robot state, loop statistics, commands, per-bus and per-joint status (a dict)."""
-        with self._lock:
-            stats = self.recorder.stats()
-            buses = {}
-            for channel, worker in self.backend.workers.items():
-                buses[channel] = {
-                    'load': round(self.bus_loads[channel], 4),
-                    'fault': self.backend.bus_fault[channel] or '',
-                    'rx_frames': worker.rx_frames, 'tx_frames': worker.tx_frames,
-                    'tx_queue_full': worker.tx_queue_full, 'tx_errors': worker.tx_errors,
-                    'error_frames': worker.error_frames, **self.backend.bus_warnings[channel]}
-            joints = {}
-            for j, name in enumerate(self.names):
-                joints[name] = {'mode': self._modes[j].value,
-                                'fault': self.safety.joint_faults[j] or '',
-                                'bus': self.config.joints[j].bus,
-                                'node_id': self.config.joints[j].node_id,
-                                'torque_command_nm': round(float(self._tau_out[j]), 4),
-                                **self.backend.joint_diagnostics(j)}
-            return {'state': self.state.value, 'reason': self.safety.reason,
-                    'estop_latched': self.safety.estop_latched, 'protocol': self.config.protocol,
-                    'cycles': self.cycles, 'rate_hz': round(stats.rate_hz, 2),
-                    'period_p99_s': round(stats.period_p99_s, 6),
-                    'commands_accepted': self.commands_accepted,
-                    'commands_rejected': self.commands_rejected,
-                    'last_rejection': self.last_rejection,
-                    'imu': 'in use' if self._roll_pitch is not None else 'no IMU data',
-                    'buses': buses, 'joints': joints}
+        """Robot state, loop statistics, commands, IMU inputs, per-bus and per-joint status
+        (a dict). If the cycle holds its lock for more than LOCK_WAIT_S, a short dict with
+        what is known without it."""
+        if not self._lock.acquire(timeout=LOCK_WAIT_S):
+            return self._diagnostics_without_lock()
+        try:
+            return self._diagnostics()
+        finally:
+            self._lock.release()
+
+    def _input_counts(self) -> Dict[str, object]:
+        with self._inputs:
+            commands = {'commands_accepted': self.commands_accepted,
+                        'commands_rejected': self.commands_rejected,
+                        'last_rejection': self.last_rejection}
+        return {**commands, **self.orientation.counts(self._clock())}
+
+    def _diagnostics_without_lock(self) -> Dict[str, object]:
+        reason = f'control cycle dead: {self.cycle_fault}' if self.cycle_fault else \
+            'the control cycle holds its lock (stalled?)'
+        return {'state': self.state.value, 'reason': reason, 'estop_latched': None,
+                'protocol': self.config.protocol, 'cycles': self.cycles,
+                'cycle_fault': self.cycle_fault or '', **self._input_counts(),
+                'buses': {}, 'joints': {}}
+
+    def _diagnostics(self) -> Dict[str, object]:
+        stats = self.recorder.stats()
+        buses = {}
+        for channel, worker in self.backend.workers.items():
+            buses[channel] = {
+                'load': round(self.bus_loads[channel], 4),
+                'fault': self.backend.bus_fault[channel] or '',
+                'rx_frames': worker.rx_frames, 'tx_frames': worker.tx_frames,
+                'tx_queue_full': worker.tx_queue_full, 'tx_errors': worker.tx_errors,
+                'error_frames': worker.error_frames, **self.backend.bus_warnings[channel]}
+        joints = {}
+        for j, name in enumerate(self.names):
+            joints[name] = {'mode': self._modes[j].value,
+                            'fault': self.safety.joint_faults[j] or '',
+                            'bus': self.config.joints[j].bus,
+                            'node_id': self.config.joints[j].node_id,
+                            'torque_command_nm': round(float(self._tau_out[j]), 4),
+                            **self.backend.joint_diagnostics(j)}
+        return {'state': self.state.value, 'reason': self.safety.reason,
+                'estop_latched': self.safety.estop_latched, 'protocol': self.config.protocol,
+                'cycles': self.cycles, 'rate_hz': round(stats.rate_hz, 2),
+                'period_p99_s': round(stats.period_p99_s, 6),
+                'cycle_fault': self.cycle_fault or '', **self._input_counts(),
+                'buses': buses, 'joints': joints}

@@ -25,6 +25,9 @@ JOINT_NAMES = tuple(f'{leg}_{suffix}' for leg in LEGS for suffix in JOINT_SUFFIX
 #: kd N m s/rad, t N m.
 MIT_DEFAULT_RANGES = {'p': (-12.5, 12.5), 'v': (-65.0, 65.0), 'kp': (0.0, 500.0),
                       'kd': (0.0, 5.0), 't': (-18.0, 18.0)}
+#: The longest drive-side timeout accepted (s): without the host (no master heartbeat on
+#: CiA 402, no command on MIT) every drive must reach its safe state within this.
+MAX_DRIVE_TIMEOUT_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -79,17 +82,32 @@ class HardwareConfig:
     master_id: int = 0
     feedback_layout: str = 'compact'
     feedback_loss_cycles: int = 5
-    master_heartbeat_period_s: float = 0.05
+    master_heartbeat_period_s: float = 0.005
     drive_heartbeat_period_s: float = 0.05
-    drive_consumer_timeout_s: float = 0.2
+    drive_consumer_timeout_s: float = 0.02      # CiA 402: 0x1016, drive side
     host_heartbeat_timeout_s: float = 0.25
-    abort_connection_option: int = 1
+    abort_connection_option: int = 1            # CiA 402: 0x6007 reaction (1 fault)
+    mit_can_timeout_s: float = 0.02             # MIT: the firmware's CAN_TIMEOUT, drive side
     boot_timeout_s: float = 1.0
     source: str = '<dict>'
 
     @property
     def joint_names(self) -> Tuple[str, ...]:
         return tuple(j.name for j in self.joints)
+
+    @property
+    def drive_timeout_s(self) -> float:
+        """How long a drive runs without the host before it goes to its safe state (s):
+        CiA 402 the master-heartbeat consumer time (then the 0x6007 reaction), MIT the
+        firmware's CAN timeout (then kp = kd = t = 0, limp)."""
+        return self.drive_consumer_timeout_s if self.protocol == 'cia402' else \
+            self.mit_can_timeout_s
+
+    @property
+    def keepalive_period_s(self) -> float:
+        """The host's keep-alive period for the drive timeout (s): CiA 402 the master
+        heartbeat; MIT a command every cycle (0: the cycle period)."""
+        return self.master_heartbeat_period_s if self.protocol == 'cia402' else 0.0
 
     def joints_on(self, bus: str) -> Tuple[JointConfig, ...]:
         """The joints on one bus, in joint order."""
@@ -205,7 +223,7 @@ def _joint(name: str, data: Any, protocol: str, buses: Tuple[str, ...],
 
 _TOP_KEYS = {'protocol', 'buses', 'joints', 'bitrate', 'master_id', 'feedback_layout',
              'feedback_loss_cycles', 'heartbeat', 'abort_connection_option', 'boot_timeout_s',
-             'defaults'}
+             'can_timeout_s', 'defaults'}
 _HEARTBEAT_KEYS = {'master_period_s': 'master_heartbeat_period_s',
                    'drive_period_s': 'drive_heartbeat_period_s',
                    'drive_consumer_timeout_s': 'drive_consumer_timeout_s',
@@ -263,6 +281,7 @@ def hardware_config_from_dict(data: Any, source: str = '<dict>') -> HardwareConf
     master_id = _number(data.get('master_id', 0), f'{source}: master_id', 0, 127, integer=True)
     if protocol == 'cia402' and any(j.node_id == master_id for j in joints):
         raise ConfigError(f'{source}: master_id {master_id} collides with a drive id')
+    drive_side = _drive_side_timeouts(data, protocol, timing, source)
     return HardwareConfig(
         protocol=protocol, buses=buses, joints=joints, source=source, master_id=master_id,
         bitrate=_number(data.get('bitrate', 1_000_000), f'{source}: bitrate', 10_000,
@@ -270,12 +289,50 @@ def hardware_config_from_dict(data: Any, source: str = '<dict>') -> HardwareConf
         feedback_layout=layout,
         feedback_loss_cycles=_number(data.get('feedback_loss_cycles', 5),
                                      f'{source}: feedback_loss_cycles', 1, 1000, integer=True),
-        abort_connection_option=_number(data.get('abort_connection_option', 1),
-                                        f'{source}: abort_connection_option', 0, 3,
-                                        integer=True),
         boot_timeout_s=_number(data.get('boot_timeout_s', 1.0), f'{source}: boot_timeout_s',
                                0.01, 60.0),
-        **timing)
+        **drive_side, **timing)
+
+
+def _drive_side_timeouts(data: dict, protocol: str, timing: Dict[str, float],
+                         source: str) -> Dict[str, Any]:
+    """The drive-side dead man, validated: without the host every drive must reach its safe
+    state within MAX_DRIVE_TIMEOUT_S. CiA 402: heartbeat.drive_consumer_timeout_s (0x1016)
+    <= 20 ms, a reaction 0x6007 that leaves the drive without torque (1 fault, 2 disable
+    voltage, 3 quick stop; 0 'no reaction' is refused) and a master heartbeat at most half
+    the consumer time. MIT: can_timeout_s (the firmware's CAN_TIMEOUT) <= 20 ms."""
+    limit = MAX_DRIVE_TIMEOUT_S
+    if protocol == 'cia402':
+        if 'can_timeout_s' in data:
+            raise ConfigError(f'{source}: can_timeout_s is the MIT firmware timeout; a CiA 402 '
+                              f'drive uses heartbeat.drive_consumer_timeout_s')
+        option = _number(data.get('abort_connection_option', 1),
+                         f'{source}: abort_connection_option', 0, 3, integer=True)
+        if option == 0:
+            raise ConfigError(f'{source}: abort_connection_option 0 (no reaction) leaves the '
+                              f'drive powered when the host dies; use 1 (fault), 2 (disable '
+                              f'voltage) or 3 (quick stop)')
+        consumer = timing.get('drive_consumer_timeout_s',
+                              HardwareConfig.drive_consumer_timeout_s)
+        if consumer > limit:
+            raise ConfigError(f'{source}: heartbeat.drive_consumer_timeout_s {consumer:g} s is '
+                              f'longer than {limit:g} s: the drives must stop within '
+                              f'{limit * 1000:g} ms of losing the host')
+        master = timing.get('master_heartbeat_period_s',
+                            HardwareConfig.master_heartbeat_period_s)
+        if master > consumer / 2:
+            raise ConfigError(f'{source}: heartbeat.master_period_s {master:g} s must be at '
+                              f"most half the drives' consumer timeout {consumer:g} s")
+        return {'abort_connection_option': option}
+    timeout = _number(data.get('can_timeout_s', HardwareConfig.mit_can_timeout_s),
+                      f'{source}: can_timeout_s', 0.0, strict_low=True)
+    if timeout > limit:
+        raise ConfigError(f'{source}: can_timeout_s {timeout:g} s is longer than {limit:g} s: '
+                          f'the motors must go limp within {limit * 1000:g} ms of losing the '
+                          f'host')
+    if 'abort_connection_option' in data:
+        raise ConfigError(f'{source}: abort_connection_option is CiA 402 only')
+    return {'mit_can_timeout_s': timeout}
 
 
 def load_hardware_config(path) -> HardwareConfig:

@@ -4,6 +4,8 @@ Mode changes send the special frames (enter motor mode when a joint leaves OFF, 
 returns to OFF). While OFF, zero-gain commands keep replies (and so feedback) flowing.
 Joint-side targets are converted to the motor side (p = offset + s N q, v = s N qd,
 kp_m = kp / N^2, kd_m = kd / N^2, t_m = s tau / N); the motor runs the PD law at 40 kHz.
+The gains are clamped to the joint's mit_ranges kp / kd (motor side) before packing, so the
+command in diagnostics is the one the motor runs.
 """
 import time
 from typing import Dict, List, Sequence
@@ -87,11 +89,11 @@ class MitBackend(DriveBackend):
                     self.motor_mode[j] = True
             for item in worker.take_events():
                 self._bus_event(channel, item)
-        self._count_fresh(fresh)
+        sample_t_s = self._count_fresh(fresh, t_s)
         bus_faults = self._bus_faults_per_joint()
         faults = [bus_faults[j] or self._feedback_lost(j) for j in range(self.n)]
         return Feedback(self.q.copy(), self.qd.copy(), self.tau.copy(), fresh, faults,
-                        self.motor_mode.copy())
+                        self.motor_mode.copy(), sample_t_s)
 
     def write(self, t_s: float, modes: Sequence[JointMode], targets: JointTargets) -> None:
         for channel in self.workers:
@@ -110,20 +112,22 @@ class MitBackend(DriveBackend):
                 self._send(channel, joint.node_id,
                            mit.pack_command(self._motor_command(j, joint, on, targets),
                                             joint.mit_ranges))
-        self._end_write()
+        self._end_write(t_s)
 
     def _motor_command(self, j: int, joint, on: bool, targets: JointTargets) -> mit.MitCommand:
         if not on:
             return mit.MitCommand(self.motor_p[j], 0.0, 0.0, 0.0, 0.0)
-        s, n = joint.sign, joint.gear_ratio
+        s, n, ranges = joint.sign, joint.gear_ratio, joint.mit_ranges
         kp, kd = targets.kp[j], targets.kd[j]
         p_des = mit.motor_from_joint(targets.q_des_rad[j], s, n, joint.zero_offset_rad) \
             if kp > 0 else self.motor_p[j]
+        kp_motor = min(max(kp / n ** 2, ranges.kp[0]), ranges.kp[1])
+        kd_motor = min(max(kd / n ** 2, ranges.kd[0]), ranges.kd[1])
         return mit.MitCommand(p_des, s * n * targets.qd_des_radps[j] if kd > 0 else 0.0,
-                              kp / n ** 2, kd / n ** 2, s * targets.effort_nm[j] / n)
+                              kp_motor, kd_motor, s * targets.effort_nm[j] / n)
 
-    def feedback_keys(self, channel: str) -> List[object]:
-        return [('reply', j.node_id) for j in self.config.joints_on(channel)]
+    def feedback_keys(self, joint) -> List[object]:
+        return [('reply', joint.node_id)]
 
     def healthy(self) -> List[bool]:
         return [self.missed[j] < 3 and not self.bus_fault[self.bus_of[j]]

@@ -18,8 +18,6 @@ ENTER_MOTOR_MODE = bytes([0xFF] * 7 + [0xFC])
 EXIT_MOTOR_MODE = bytes([0xFF] * 7 + [0xFD])
 SET_ZERO = bytes([0xFF] * 7 + [0xFE])      # writes flash: not used, keep offsets on the host
 SPECIAL_FRAMES = {ENTER_MOTOR_MODE: 'enter', EXIT_MOTOR_MODE: 'exit', SET_ZERO: 'zero'}
-#: The firmware's command watchdog: without a command for this long it goes limp (s).
-FIRMWARE_TIMEOUT_S = 0.025
 
 
 def float_to_uint(x: float, low: float, high: float, bits: int) -> int:

@@ -9,10 +9,12 @@ States (RobotState) and what each joint does (JointMode):
               damping_hold_s -> DISABLED (needs an explicit enable).
     ESTOP     latched by the e-stop input; joints damp or drives off (estop_action); only
               `request_reset` with the input released leaves it (-> DISABLED).
-    FAULT     any drive fault, lost feedback, bus error, limit or tilt violation: faulted
-              drives off, every healthy joint damps (if the robot was powered), the reason
-              is kept; only `request_reset` leaves it, once the caller reports the causes
-              gone. Nothing resets by itself.
+    FAULT     any drive fault, lost feedback, bus error, limit or tilt violation (a missing
+              orientation counts as a tilt violation: the caller passes None when it has no
+              valid, fresh IMU orientation), or an external fault (a dead control cycle):
+              faulted drives off, every healthy joint damps (if the robot was powered), the
+              reason is kept; only `request_reset` leaves it, once the caller reports the
+              causes gone. Nothing resets by itself.
 """
 import enum
 from dataclasses import dataclass
@@ -50,10 +52,16 @@ class SafetyLimits:
     estop_action: str = 'damp'        # 'damp' or 'disable'
 
 
+#: why roll_pitch_rad is None when the caller gives no reason
+NO_ORIENTATION = 'no IMU orientation'
+
+
 @dataclass(frozen=True)
 class SafetyInputs:
-    """One cycle's measurements. joint_faults[j]: reason string or None. roll/pitch: None
-    without an IMU. last_command_s: arrival time of the newest valid command (or None)."""
+    """One cycle's measurements. joint_faults[j]: reason string or None. roll_pitch_rad:
+    body roll and pitch (rad) from a valid, fresh IMU orientation, or None (no such
+    orientation: a tilt fault when powered; imu_status says why). last_command_s: arrival
+    time of the newest valid command (or None)."""
 
     t_s: float
     q_rad: np.ndarray
@@ -62,6 +70,7 @@ class SafetyInputs:
     drives_enabled: np.ndarray
     last_command_s: Optional[float] = None
     roll_pitch_rad: Optional[Tuple[float, float]] = None
+    imu_status: str = NO_ORIENTATION
 
 
 @dataclass(frozen=True)
@@ -88,13 +97,17 @@ class SafetySupervisor:
 
     # --- requests --------------------------------------------------------------------------
     def request_enable(self, t_s: float, q_rad: np.ndarray,
-                       roll_pitch_rad: Optional[Tuple[float, float]] = None) -> Tuple[bool, str]:
-        """Start enabling from DISABLED (or DAMPING). Refuses outside the position limits."""
+                       roll_pitch_rad: Optional[Tuple[float, float]],
+                       imu_status: str = NO_ORIENTATION) -> Tuple[bool, str]:
+        """Start enabling from DISABLED (or DAMPING). Refuses outside the position limits,
+        beyond the tilt limit and without an orientation (roll_pitch_rad None, imu_status
+        saying why)."""
         if self.state in (RobotState.ENABLED, RobotState.ENABLING):
             return True, f'already {self.state.value}'
         if self.state not in (RobotState.DISABLED, RobotState.DAMPING):
             return False, f'cannot enable in state {self.state.value} ({self.reason}); reset first'
-        problem = self._position_problem(q_rad) or self._tilt_problem(roll_pitch_rad)
+        problem = self._position_problem(q_rad) or self._tilt_problem(roll_pitch_rad,
+                                                                      imu_status)
         if problem:
             return False, f'refusing to enable: {problem}'
         self._enter(RobotState.ENABLING, t_s, 'enabling drives')
@@ -147,7 +160,7 @@ class SafetySupervisor:
         if active:
             problem = (self._position_problem(inputs.q_rad) or
                        self._velocity_problem(inputs.qd_radps) or
-                       self._tilt_problem(inputs.roll_pitch_rad))
+                       self._tilt_problem(inputs.roll_pitch_rad, inputs.imu_status))
             if problem:
                 self._fault(t, problem)
         if self.state is RobotState.ENABLING:
@@ -194,6 +207,11 @@ class SafetySupervisor:
             return tuple(JointMode.OFF if f else healthy for f in self.joint_faults)
         return (JointMode.OFF,) * n
 
+    def external_fault(self, t_s: float, reason: str) -> None:
+        """A fault found outside the cycle's inputs (e.g. the control cycle died): FAULT,
+        healthy joints damp if the robot was powered, until `request_reset`."""
+        self._fault(t_s, reason)
+
     def _fault(self, t_s: float, reason: str) -> None:
         if self.state is not RobotState.FAULT:
             self._powered = self.state in (RobotState.ENABLING, RobotState.ENABLED,
@@ -222,9 +240,10 @@ class SafetySupervisor:
                     f'{limit[j]:.2f} rad/s')
         return ''
 
-    def _tilt_problem(self, roll_pitch_rad: Optional[Tuple[float, float]]) -> str:
+    def _tilt_problem(self, roll_pitch_rad: Optional[Tuple[float, float]],
+                      imu_status: str) -> str:
         if roll_pitch_rad is None:
-            return ''
+            return f'tilt unknown: {imu_status}'
         roll, pitch = roll_pitch_rad
         if max(abs(roll), abs(pitch)) > self.limits.max_tilt_rad:
             return (f'body tilt roll {roll:.2f} rad, pitch {pitch:.2f} rad beyond '
@@ -234,7 +253,12 @@ class SafetySupervisor:
 
 def roll_pitch_from_quaternion(x: float, y: float, z: float, w: float) -> Tuple[float, float]:
     """Roll and pitch (rad, ZYX Euler) of the body in the world from a unit quaternion
-    (x, y, z, w order, as in geometry_msgs)."""
+    (x, y, z, w order, as in geometry_msgs). Raises ValueError for a quaternion that is not
+    finite or not of unit norm (within 1e-3): a NaN or all-zero quaternion is no orientation,
+    and must never read as level (validate messages first, e.g. conversions.imu_from_msg)."""
+    norm = float(np.sqrt(x * x + y * y + z * z + w * w))
+    if not np.isfinite(norm) or abs(norm - 1.0) > 1e-3:
+        raise ValueError(f'quaternion {[x, y, z, w]} is not a finite unit quaternion')
     roll = float(np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
     pitch = float(np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
     return roll, pitch

@@ -173,7 +173,13 @@ def imu_msg(t_ns: int, reading: ImuReading, frame_id: str = BODY_FRAME) -> Imu:
 
 
 def imu_from_msg(msg: Imu) -> ImuReading:
+    """Validated IMU reading. Raises MessageError when the orientation is not provided
+    (orientation_covariance[0] == -1, the sensor_msgs/Imu convention), not finite, or not a
+    unit quaternion within 1e-3 (an all-zero quaternion is no orientation), or when the
+    angular velocity or linear acceleration is not finite."""
     o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    if msg.orientation_covariance[0] == -1.0:
+        raise MessageError('IMU orientation not provided (orientation_covariance[0] = -1)')
     quat = _finite([o.x, o.y, o.z, o.w], 'IMU orientation', (4,))
     norm = np.linalg.norm(quat)
     if abs(norm - 1.0) > 1e-3:

@@ -1,16 +1,22 @@
 """hardware_interface_node: the CAN drives as a ROS 2 node (thin adapter over
-srbmpc_ros.hardware.interface.HardwareInterface).
+srbmpc_ros.hardware.interface.HardwareInterface). Parameters: nodes/parameters.HARDWARE.
 
 Topics: sub `joint_commands` (sensor_msgs/JointState: effort, optional position/velocity
-targets), `estop` (std_msgs/Bool, reliable + transient local, latched until reset),
-`imu/data` (sensor_msgs/Imu from the IMU driver, for the tilt limit); pub `joint_states`
-(sensor_msgs/JointState, stamped, joint side rad, rad/s, N m), `diagnostics`
-(diagnostic_msgs/DiagnosticArray). Services `~/enable`, `~/disable`, `~/reset`
-(std_srvs/Trigger). The control cycle runs in its own thread at rate_hz on the wall clock,
-or, with `lockstep` (hardware-in-the-loop rehearsal, nodes/hil_plant.py), whenever the
-simulator calls `lockstep_cycle(t_s)` on its clock.
+targets and `<joint>/gains`), `estop` (std_msgs/Bool, reliable + transient local, latched
+until reset), `imu/data` (sensor_msgs/Imu from the IMU driver, validated by
+conversions.imu_from_msg, for the tilt limit: needed to enable, stale = a tilt fault); pub
+`joint_states` (sensor_msgs/JointState, joint side rad, rad/s, N m, each sample once,
+stamped with the time the drives sampled it), `diagnostics` (diagnostic_msgs/
+DiagnosticArray). Services `~/enable`, `~/disable`, `~/reset` (std_srvs/Trigger).
+
+mode realtime (default): the control cycle runs in its own thread at rate_hz on the wall
+clock; a watchdog declares the node FAULT when the cycle raises or misses two cycles, after
+which nothing is published on joint_states and nothing is sent to the drives (their own
+timeouts, <= 20 ms, take them to their safe state). mode lockstep (the hardware-in-the-loop
+rehearsal only, nodes/hil_plant.py; needs emulate_drives): the simulator calls
+`lockstep_cycle(t_s)` on its clock, which is also the emulated drives' clock; the services
+then answer without waiting for cycles.
 """
-import dataclasses
 import json
 import sys
 import time
@@ -18,8 +24,7 @@ from typing import Callable, Optional
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterException
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
@@ -29,45 +34,15 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from ..core.robot import load_robot
-from ..errors import ConfigError, HardwareError
+from ..errors import ConfigError, HardwareError, MessageError
 from ..hardware.cycle import CycleRunner
 from ..hardware.emulators import EmulatedRobot
 from ..hardware.interface import HardwareInterface, InterfaceSettings
-from ..hardware.joint_config import PROTOCOLS, load_hardware_config
+from ..hardware.joint_config import load_hardware_config
 from ..hardware.safety import RobotState, roll_pitch_from_quaternion
 from ..resources import config_path
-
-_D, _S, _B, _SA = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING,
-                   ParameterType.PARAMETER_BOOL, ParameterType.PARAMETER_STRING_ARRAY)
-#: name, type, default, description, (min, max) or None. All read-only: they shape the
-#: bring-up and the safety limits, which do not change while drives are powered.
-PARAMETERS = (
-    ('robot', _S, 'panther', 'robot name (config/hardware/<robot>_<protocol>.yaml)', None),
-    ('protocol', _S, 'cia402', "drive protocol: 'cia402' or 'mit'", None),
-    ('hardware_config', _S, '', 'hardware YAML path; empty: the robot/protocol default', None),
-    ('interface', _S, 'socketcan', "python-can interface ('socketcan', 'virtual', ...)", None),
-    ('channels', _SA, ['can0', 'can1', 'can2', 'can3'],
-     "CAN channels, one per bus of the config, in the config's bus order", None),
-    ('rate_hz', _D, 500.0, 'control cycle rate (Hz)', (10.0, 1000.0)),
-    ('command_timeout_s', _D, 0.1, 'command age (s, judged on arrival) before damping',
-     (0.005, 5.0)),
-    ('damping_hold_s', _D, 2.0, 'damping time (s) after a command timeout before disabling',
-     (0.01, 60.0)),
-    ('enable_timeout_s', _D, 1.0, 'time (s) for every drive to reach operation', (0.05, 10.0)),
-    ('max_bus_load', _D, 0.8, 'refuse a configuration whose worst-case bus load exceeds this '
-     'share', (0.05, 1.0)),
-    ('max_tilt_rad', _D, 0.8, 'body roll/pitch limit (rad) from imu/data', (0.05, 1.57)),
-    ('estop_action', _S, 'damp', "what the e-stop does: 'damp' or 'disable'", None),
-    ('publish_rate_hz', _D, 250.0, 'joint_states publication rate (Hz)', (1.0, 1000.0)),
-    ('diagnostics_period_s', _D, 1.0, 'diagnostics publication period (s)', (0.05, 10.0)),
-    ('emulate_drives', _B, False, 'run the drive emulators in this process (interface '
-     "'virtual' only): a rehearsal without hardware", None),
-    ('lockstep', _B, False, 'the CAN cycle is driven by lockstep_cycle() calls on a simulator '
-     'clock (needs emulate_drives): no cycle thread, joint_states stamped by the caller', None),
-)
-#: lockstep: the emulated drives consume the master heartbeat on the wall clock while the
-#: host pauses for the stack between cycles; their consumer timeout is widened to this (s).
-LOCKSTEP_DRIVE_CONSUMER_TIMEOUT_S = 60.0
+from . import conversions as cv
+from . import parameters
 
 
 class HardwareInterfaceNode(Node):
@@ -77,8 +52,8 @@ class HardwareInterfaceNode(Node):
     def __init__(self, motor_factory: Optional[Callable] = None,
                  clock: Optional[Callable[[], float]] = None, **node_kwargs):
         """motor_factory(joint) -> motor model of the emulated drives (default SimpleMotor);
-        clock: the interface's clock in s (default time.monotonic; lockstep: the simulator's).
-        """
+        clock: the interface's (and emulated drives') clock in s (default time.monotonic;
+        lockstep: the simulator's)."""
         super().__init__('hardware_interface', **node_kwargs)
         self.emulated: Optional[EmulatedRobot] = None
         self.hardware: Optional[HardwareInterface] = None
@@ -86,30 +61,21 @@ class HardwareInterfaceNode(Node):
         #: lockstep: called with (joint_commands stamp ns, accepted) after each command
         self.command_listener: Optional[Callable[[int, bool], None]] = None
         self._last_state: Optional[JointState] = None
+        self._published_t_s = -float('inf')    # sample time of the last joint_states
+        self.states_published = 0
         try:
             self._setup(motor_factory, clock)
         except (ConfigError, HardwareError):
             self._teardown()
             raise
 
-    def _declare(self) -> dict:
-        values = {}
-        for name, kind, default, text, bounds in PARAMETERS:
-            descriptor = ParameterDescriptor(type=kind, description=text, read_only=True)
-            if bounds:
-                descriptor.floating_point_range = [FloatingPointRange(
-                    from_value=bounds[0], to_value=bounds[1], step=0.0)]
-            try:
-                values[name] = self.declare_parameter(name, default, descriptor).value
-            except ParameterException as err:      # out of range, wrong type
-                raise ConfigError(f'parameter {name}: {err}') from err
-        return values
-
     def _setup(self, motor_factory, clock) -> None:
-        p = self._declare()
-        if p['protocol'] not in PROTOCOLS:
-            raise ConfigError(f"parameter protocol must be one of {PROTOCOLS}, got "
-                              f"{p['protocol']!r}")
+        p = parameters.declare(self, parameters.HARDWARE)
+        self.lockstep = p['mode'] == 'lockstep'
+        if self.lockstep and not p['emulate_drives']:
+            raise ConfigError(f"{self.get_name()}: mode 'lockstep' is the hardware-in-the-loop "
+                              f'rehearsal (a simulator owns the time of emulated drives) and '
+                              f"needs emulate_drives; on drives use mode 'realtime'")
         path = p['hardware_config'] or config_path('hardware',
                                                    f"{p['robot']}_{p['protocol']}.yaml")
         config = load_hardware_config(path)
@@ -117,31 +83,27 @@ class HardwareInterfaceNode(Node):
             raise ConfigError(f"{path} is a {config.protocol} configuration, parameter "
                               f"protocol is {p['protocol']!r}")
         config = config.with_buses(p['channels'])
-        self.lockstep = p['lockstep']
-        if self.lockstep:
-            if not p['emulate_drives']:
-                raise ConfigError('lockstep needs emulate_drives (a simulator owns the time)')
-            config = dataclasses.replace(config, drive_consumer_timeout_s=max(
-                config.drive_consumer_timeout_s, LOCKSTEP_DRIVE_CONSUMER_TIMEOUT_S))
         settings = InterfaceSettings(
             rate_hz=p['rate_hz'], command_timeout_s=p['command_timeout_s'],
             damping_hold_s=p['damping_hold_s'], enable_timeout_s=p['enable_timeout_s'],
             max_bus_load=p['max_bus_load'], max_tilt_rad=p['max_tilt_rad'],
-            estop_action=p['estop_action'])
+            imu_timeout_s=p['imu_timeout_s'], estop_action=p['estop_action'])
+        clock = clock or time.monotonic
         if p['emulate_drives']:
             if p['interface'] != 'virtual':
                 raise ConfigError("emulate_drives needs interface 'virtual' (in-process bus)")
-            self.emulated = EmulatedRobot(config, motor_factory=motor_factory)
+            # the drives keep the host's time: the wall clock, or the simulator's in lockstep
+            self.emulated = EmulatedRobot(config, motor_factory=motor_factory, clock=clock)
         robot = load_robot(p['robot'])
-        self.hardware = HardwareInterface.open(config, p['interface'], settings,
-                                               clock=clock or time.monotonic,
+        self.hardware = HardwareInterface.open(config, p['interface'], settings, clock=clock,
                                                robot_joints=robot.description.get('joints'))
         self.hardware.start()
         for channel, load in self.hardware.bus_loads.items():
             self.get_logger().info(f'{channel}: worst-case bus load {100 * load:.1f} % at '
                                    f'{p["rate_hz"]:g} Hz')
         if not self.lockstep:
-            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'])
+            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'], clock=clock,
+                                      on_dead=self._on_cycle_dead)
             self.runner.start()
         self._enable_timeout_s = p['enable_timeout_s']
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -151,7 +113,7 @@ class HardwareInterfaceNode(Node):
                               reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_subscription(JointState, 'joint_commands', self._on_command, commands)
         self.create_subscription(Bool, 'estop', self._on_estop, latched)
-        self.create_subscription(Imu, 'imu/data', self._on_imu, qos_profile_sensor_data)
+        self.create_subscription(Imu, 'imu/data', self.on_imu, qos_profile_sensor_data)
         self._state_pub = self.create_publisher(JointState, 'joint_states', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_service(Trigger, '~/enable', self._on_enable)
@@ -169,21 +131,35 @@ class HardwareInterfaceNode(Node):
             self.get_logger().warning(f'joint command rejected: {reason}',
                                       throttle_duration_sec=1.0)
         if self.command_listener is not None:
-            stamp = msg.header.stamp
-            self.command_listener(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), ok)
+            self.command_listener(cv.stamp_ns(msg.header.stamp), ok)
 
     def _on_estop(self, msg: Bool) -> None:
         self.hardware.set_estop(msg.data)
         if msg.data:
             self.get_logger().error('e-stop pressed: latched until ~/reset')
 
-    def _on_imu(self, msg: Imu) -> None:
-        q = msg.orientation
-        self.hardware.set_orientation(*roll_pitch_from_quaternion(q.x, q.y, q.z, q.w))
+    def on_imu(self, msg: Imu) -> None:
+        """imu/data (a simulator in lock-step may call it directly): validated as everywhere
+        in the stack (conversions.imu_from_msg); an invalid orientation (NaN, all-zero or
+        non-unit quaternion, not provided) is rejected, counted (diagnostics imu_rejected)
+        and refreshes nothing. Judged on its arrival time."""
+        try:
+            reading = cv.imu_from_msg(msg)
+            roll, pitch = roll_pitch_from_quaternion(*(float(v) for v in reading.quat_xyzw))
+            self.hardware.set_orientation(roll, pitch)
+        except (MessageError, ValueError) as err:
+            self.hardware.reject_orientation(str(err))
+            self.get_logger().warning(f'imu/data rejected: {err}', throttle_duration_sec=1.0)
+
+    def _on_cycle_dead(self, reason: str) -> None:
+        """From the CycleRunner (cycle or watchdog thread): FAULT now, and say why."""
+        self.hardware.cycle_died(reason)
+        self.get_logger().error(f'control cycle dead, robot in FAULT until the node restarts: '
+                                f'{reason}')
 
     def _on_enable(self, _request, response):
         ok, message = self.hardware.enable()
-        if ok:
+        if ok and not self.lockstep:        # lockstep: the caller's cycles bring them up
             ok = self.hardware.wait_state([RobotState.ENABLED, RobotState.FAULT],
                                           self._enable_timeout_s + 0.2) and \
                 self.hardware.state is RobotState.ENABLED
@@ -197,9 +173,13 @@ class HardwareInterfaceNode(Node):
         return response
 
     def _on_reset(self, _request, response):
-        ok, message = self.hardware.reset()
-        if ok:
-            ok, message = self.hardware.wait_reset(1.0)
+        if self.lockstep:                   # the caller's cycles finish the reset
+            ok, message = self.hardware.reset()
+        else:
+            with self.runner.held():        # bus recovery blocks the cycle on purpose
+                ok, message = self.hardware.reset()
+            if ok:
+                ok, message = self.hardware.wait_reset(1.0)
         response.success, response.message = ok, message
         return response
 
@@ -219,31 +199,52 @@ class HardwareInterfaceNode(Node):
             self._state_pub.publish(self._last_state)
 
     def _publish_state(self, stamp=None) -> None:
-        sample = self.hardware.read()
-        msg = JointState()
-        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
-        msg.name = list(sample.names)
-        msg.position = sample.q_rad.tolist()
-        msg.velocity = sample.qd_radps.tolist()
-        msg.effort = sample.tau_nm.tolist()
+        """joint_states. With `stamp` (lock-step): the sample read in this cycle, stamped so.
+        Realtime: each new sample once, stamped with its sample time converted from the
+        interface clock to the ROS clock; nothing before the first sample or once the
+        cycle is dead."""
+        hardware = self.hardware
+        if hardware.cycle_fault:
+            return
+        sample = hardware.read()
+        if stamp is not None:
+            t_ns = cv.stamp_ns(stamp)
+        else:
+            if sample.cycle == 0 or sample.t_s <= self._published_t_s:
+                return                                   # nothing new since the last one
+            age = Duration(nanoseconds=cv.seconds_to_ns(max(0.0, hardware.now() - sample.t_s)))
+            t_ns = (self.get_clock().now() - age).nanoseconds
+            if t_ns < 0:
+                self.get_logger().warning('joint_states not published: the ROS clock is before '
+                                          'the sample (use_sim_time without /clock?)',
+                                          throttle_duration_sec=5.0)
+                return
+        try:
+            msg = cv.joint_state_msg(t_ns, sample.names, sample.q_rad, sample.qd_radps,
+                                     sample.tau_nm)
+        except MessageError as err:                      # nothing NaN is published
+            self.get_logger().error(f'joint_states not published: {err}',
+                                    throttle_duration_sec=1.0)
+            return
+        self._published_t_s = sample.t_s
         self._last_state = msg
+        self.states_published += 1
         self._state_pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:
-        self._diag_pub.publish(diagnostics_message(self.hardware.diagnostics(),
-                                                   self.get_clock().now().to_msg(),
+        diag = self.hardware.diagnostics()
+        diag['joint_states_published'] = self.states_published
+        self._diag_pub.publish(diagnostics_message(diag, self.get_clock().now().to_msg(),
                                                    self.get_name()))
-        if self.runner is not None and self.runner.error is not None:
-            raise self.runner.error              # a bug in the cycle: crash loudly
 
     # --- teardown --------------------------------------------------------------------------
     def _teardown(self) -> None:
         """Stop the cycle, disable the drives, close the buses (also after a cycle bug,
-        which stop() re-raises once everything is closed)."""
+        which was reported when it happened)."""
         runner, self.runner = self.runner, None
         try:
             if runner is not None:
-                runner.stop()
+                runner.stop(raise_error=False)
         finally:
             if self.hardware is not None:
                 self.hardware.close()

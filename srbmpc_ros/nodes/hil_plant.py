@@ -66,7 +66,7 @@ def hil_hardware_parameters(rate_hz: float = 1000.0) -> list:
     from rclpy.parameter import Parameter
     return [Parameter('emulate_drives', Parameter.Type.BOOL, True),
             Parameter('interface', Parameter.Type.STRING, 'virtual'),
-            Parameter('lockstep', Parameter.Type.BOOL, True),
+            Parameter('mode', Parameter.Type.STRING, 'lockstep'),
             Parameter('rate_hz', Parameter.Type.DOUBLE, float(rate_hz))]
 
 
@@ -178,6 +178,8 @@ class HilPlantNode(StackNode):
             if not self.hw_node.lockstep_cycle(self._hw_t_s, None, p['feedback_timeout_s']):
                 self.count('cycle_timeouts')
             if i == p['enable_at_cycle']:
+                # the orientation the drives need to enable (imu/data flows from t = 0)
+                self.hw_node.on_imu(cv.imu_msg(0, self.world.imu()))
                 ok, message = hw.enable(self._hw_t_s)
                 if not ok:
                     raise HardwareError(f'hil_plant: the drives refused to enable: {message}')

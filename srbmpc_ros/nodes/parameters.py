@@ -190,3 +190,42 @@ BRINGUP = (
     Param('hil_rate_hz', DOUBLE, 1000.0, 'hil: CAN cycle rate, lock-step on sim time (Hz)',
           range=(100.0, 1000.0)),
 )
+
+# ---- hardware_interface_node (read-only: they shape the bring-up and the safety limits) ----
+STRINGS = ParameterType.PARAMETER_STRING_ARRAY
+HARDWARE = (
+    Param('robot', STRING, 'panther', 'robot name: config/robots/<robot>.yaml (command gains)'
+          ' and config/hardware/<robot>_<protocol>.yaml'),
+    Param('mode', STRING, 'realtime', 'realtime: the CAN cycle runs in its own thread on the'
+          ' wall clock; lockstep: a simulator calls the cycle on its time (the'
+          ' hardware-in-the-loop rehearsal only: needs emulate_drives)',
+          choices=('lockstep', 'realtime')),
+    Param('protocol', STRING, 'cia402', 'drive protocol', choices=('cia402', 'mit')),
+    Param('hardware_config', STRING, '', 'hardware YAML path; empty: the robot/protocol'
+          ' default'),
+    Param('interface', STRING, 'socketcan', "python-can interface ('socketcan', 'virtual',"
+          ' ...)'),
+    Param('channels', STRINGS, ['can0', 'can1', 'can2', 'can3'], 'CAN channels, one per bus of'
+          " the config, in the config's bus order"),
+    Param('rate_hz', DOUBLE, 500.0, 'control cycle rate (Hz); at least two keep-alives within'
+          " the drives' own timeout (<= 20 ms)", (100.0, 1000.0)),
+    Param('command_timeout_s', DOUBLE, 0.1, 'command age (s, judged on arrival) before'
+          ' damping', (0.005, 5.0)),
+    Param('damping_hold_s', DOUBLE, 2.0, 'damping time (s) after a command timeout before'
+          ' disabling', (0.01, 60.0)),
+    Param('enable_timeout_s', DOUBLE, 1.0, 'time (s) for every drive to reach operation',
+          (0.05, 10.0)),
+    Param('max_bus_load', DOUBLE, 0.8, 'refuse a configuration whose worst-case bus load'
+          ' exceeds this share', (0.05, 1.0)),
+    Param('max_tilt_rad', DOUBLE, 0.8, 'body roll/pitch limit (rad) from imu/data',
+          (0.05, 1.57)),
+    Param('imu_timeout_s', DOUBLE, 0.2, 'age (s, on arrival) of the last valid imu/data'
+          ' orientation beyond which enabling is refused and, powered, it is a tilt fault',
+          (0.005, 5.0)),
+    Param('estop_action', STRING, 'damp', 'what the e-stop does', choices=('damp', 'disable')),
+    Param('publish_rate_hz', DOUBLE, 250.0, 'joint_states publication rate (Hz; each new'
+          ' sample once, stamped with its sample time)', (1.0, 1000.0)),
+    DIAGNOSTICS,
+    Param('emulate_drives', BOOL, False, 'run the drive emulators in this process'
+          " (interface 'virtual' only): a rehearsal without hardware"),
+)

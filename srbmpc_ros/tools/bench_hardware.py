@@ -66,6 +66,7 @@ def bench(protocol: str, rate_hz: float, duration_s: float):
         zeros = [0.0] * len(hw.names)
         while not stop.is_set():
             hw.submit_command(hw.names, [], [], zeros)
+            hw.set_orientation(0.0, 0.0)              # a level IMU (needed while enabled)
             stop.wait(0.002)
 
     feeder = threading.Thread(target=feed, daemon=True)
@@ -73,9 +74,11 @@ def bench(protocol: str, rate_hz: float, duration_s: float):
         runner.start()
         time.sleep(0.2)
         deadline = time.monotonic() + 3.0
+        hw.set_orientation(0.0, 0.0)                  # enabling needs an IMU orientation
         ok, message = hw.enable()
         while not ok and time.monotonic() < deadline:  # a stall can leave feedback stale
             time.sleep(0.05)
+            hw.set_orientation(0.0, 0.0)
             ok, message = hw.enable()
         if not ok:
             raise SystemExit(f'{protocol} {rate_hz:g} Hz: enable refused: {message}')

@@ -24,15 +24,17 @@ def test_frame_bits_match_the_formula():
 def test_shipped_configs_loads():
     cia = bus_loads(config('cia402'), 1000.0)
     mit = bus_loads(config('mit'), 1000.0)
-    # SYNC + 3 x (RPDO1 4 B + TPDO1 8 B) = 745 bit/cycle, + heartbeats 5.2 kbit/s
-    assert all(load == pytest.approx(0.7502) for load in cia.values())
+    # SYNC + 3 x (RPDO1 4 B + TPDO1 8 B) = 745 bit/cycle, + heartbeats 16.9 kbit/s: the
+    # master's every 5 ms (65 bit, 13 kbit/s; the drives' 20 ms dead man needs it) and
+    # three drives' every 50 ms (3.9 kbit/s)
+    assert all(load == pytest.approx(0.7619) for load in cia.values())
     assert all(load == pytest.approx(0.780) for load in mit.values())      # 3 x (8 B + 7 B)
-    assert all(v == pytest.approx(0.3777, abs=1e-4)
+    assert all(v == pytest.approx(0.3894, abs=1e-4)
                for v in bus_loads(config('cia402'), 500.0).values())
 
 
 def test_over_budget_layout_is_refused_with_its_load():
-    with pytest.raises(ConfigError, match=r'can0 103\.5 %.* > allowed 80 %'):
+    with pytest.raises(ConfigError, match=r'can0 104\.7 %.* > allowed 80 %'):
         check_bus_load(config('cia402', feedback_layout='velocity'), 1000.0)
     one_bus = shipped_config_dict('mit')
     one_bus['buses'] = ['can0']

@@ -1,4 +1,5 @@
-"""12 emulated CiA 402 drives on 4 virtual buses: bring-up, scaling, sign, gear, both ways."""
+"""12 emulated CiA 402 drives on 4 virtual buses: bring-up, scaling, sign, gear, both ways,
+command gains, and the drives' own dead man when the host stops (on the test's time)."""
 import math
 
 import numpy as np
@@ -8,8 +9,7 @@ from srbmpc_ros.errors import HardwareTimeout
 from srbmpc_ros.hardware import cia402 as c
 from srbmpc_ros.hardware.joint_config import JOINT_NAMES
 from srbmpc_ros.hardware.motor_models import ExternalMotor, SimpleMotor
-
-from hw_rig import wait_until
+from srbmpc_ros.hardware.safety import RobotState
 
 pytestmark = pytest.mark.hardware
 
@@ -45,6 +45,11 @@ def test_statusword_decoding_and_host_state_machine_reach_operation():
     assert machine.controlword(c.DriveState.FAULT) == 0x00
     machine.request_fault_reset()
     assert [machine.controlword(c.DriveState.FAULT) for _ in range(3)] == [0x00, 0x80, 0x00]
+    # a reset requested while the drive's state is not known yet (a bus just reopened)
+    # waits for it instead of being dropped
+    machine.request_fault_reset()
+    assert machine.controlword(c.DriveState.UNKNOWN) == 0x00 and machine.reset_pending
+    assert [machine.controlword(c.DriveState.FAULT) for _ in range(2)] == [0x00, 0x80]
 
 
 def test_twelve_drives_on_four_buses_reach_operation_enabled(rig):
@@ -69,7 +74,8 @@ def test_twelve_drives_on_four_buses_reach_operation_enabled(rig):
 
 def test_feedback_scaling_sign_gear_and_offset_drive_to_host(rig):
     r = rig('cia402', edit=with_offsets('velocity'), motor_factory=fixed_motors)
-    assert wait_until(lambda: r.hw.backend.missed.max() == 0 and r.hw.cycles > 5)
+    r.step(6)
+    assert r.hw.backend.missed.max() == 0
     sample = r.hw.read()
     for j, joint in enumerate(r.config.joints):
         cpr, n, s = joint.counts_per_rev, joint.gear_ratio, joint.sign
@@ -87,38 +93,48 @@ def test_torque_scaling_sign_gear_host_to_drive_and_back(rig):
     r.enable()
     effort = np.array([2.0, -3.0, 4.5, 1.0, -1.0, 6.0, 0.5, 2.5, -7.0, 3.0, -2.0, 40.0])
     assert r.command(effort)[0]
-    assert wait_until(lambda: r.hw.diagnostics()['joints']['HR_knee']['mode'] == 'command')
-    assert wait_until(lambda: abs(r.drive('FL_hip_abad').commanded_torque_nm - 2.0 / 9) < 1e-3)
+    r.step(2)           # the command goes out in the next cycle, the drives latch it at SYNC
+    assert r.hw.diagnostics()['joints']['HR_knee']['mode'] == 'command'
     for j, joint in enumerate(r.config.joints):
         tau = min(effort[j], joint.torque_limit_nm)            # HR_knee's 40 N m is clamped
         permille = round(1000 * joint.sign * tau / joint.gear_ratio / joint.rated_torque_nm)
         drive = r.drive(joint.name)
-        assert wait_until(lambda d=drive, p=permille: d.od(0x6071) == p), joint.name
+        assert drive.od(0x6071) == permille, joint.name
         # tau_motor = s tau_joint / N, within one per mille of the rated torque
         assert drive.commanded_torque_nm == pytest.approx(
             joint.sign * tau / joint.gear_ratio, abs=joint.rated_torque_nm / 1000)
-    # 0x6077 torque actual comes back as the joint torque
-    assert wait_until(lambda: np.allclose(r.hw.read().tau_nm,
-                                          np.minimum(effort, r.hw.torque_limit), atol=0.01))
+    r.step()            # 0x6077 torque actual comes back as the joint torque
+    assert np.allclose(r.hw.read().tau_nm, np.minimum(effort, r.hw.torque_limit), atol=0.01)
 
 
-def test_command_law_with_targets_runs_on_the_host(rig):
-    from srbmpc_ros.core.joint_command import JointCommand
+def drive_torques_match(r, expected):
+    """Every drive's motor torque is s tau_joint / N of `expected`, to one per mille."""
+    for j, joint in enumerate(r.config.joints):
+        want = joint.sign * expected[j] / joint.gear_ratio
+        assert abs(r.drive(joint.name).commanded_torque_nm - want) <= \
+            joint.rated_torque_nm / 1000 + 1e-9, joint.name
+
+
+@pytest.mark.parametrize('with_gains', [False, True])
+def test_command_law_with_targets_runs_on_the_host(rig, with_gains):
+    """tau = clamp(effort + kp (q_des - q) + kd (qd_des - qd)) with the description gains,
+    or with the command's own per-joint gains when it carries them."""
     r = rig('cia402', motor_factory=fixed_motors, edit=with_offsets('velocity'))
     r.enable()
-    q = r.hw.read().q_rad.copy()
-    qd = r.hw.read().qd_radps.copy()
+    q, qd = r.hw.read().q_rad.copy(), r.hw.read().qd_radps.copy()
     q_des, qd_des, effort = q + 0.1, np.zeros(12), np.full(12, 0.5)
-    r.hw.write(JointCommand(effort, q_des, qd_des))       # the backend's write(command)
-    expected = np.clip(effort + r.hw.kp * (q_des - q) + r.hw.kd * (qd_des - qd),
+    kp, kd = (np.linspace(0.0, 60.0, 12), np.linspace(2.0, 0.0, 12)) if with_gains else \
+        (r.hw.kp, r.hw.kd)
+    assert r.command(effort, q_des, qd_des, gains=(kp, kd) if with_gains else None)[0]
+    r.step(2)
+    assert r.hw.diagnostics()['joints']['FL_knee']['mode'] == 'command'
+    expected = np.clip(effort + kp * (q_des - q) + kd * (qd_des - qd),
                        -r.hw.torque_limit, r.hw.torque_limit)
-    assert wait_until(lambda: r.hw.diagnostics()['joints']['FL_knee']['mode'] == 'command')
-    for j, joint in enumerate(r.config.joints):
-        drive = r.drive(joint.name)
-        want = joint.sign * expected[j] / joint.gear_ratio
-        tolerance = joint.rated_torque_nm / 1000 + 1e-9
-        assert wait_until(lambda d=drive, w=want, e=tolerance:
-                          abs(d.commanded_torque_nm - w) <= e), joint.name
+    if with_gains:       # the command's gains make a difference here, and some clamp
+        default = np.clip(effort + r.hw.kp * (q_des - q) + r.hw.kd * (qd_des - qd),
+                          -r.hw.torque_limit, r.hw.torque_limit)
+        assert np.abs(expected - default).max() > 1.0
+    drive_torques_match(r, expected)
 
 
 def test_compact_layout_differentiates_velocity_on_the_host(rig):
@@ -126,7 +142,7 @@ def test_compact_layout_differentiates_velocity_on_the_host(rig):
     r = rig('cia402', edit=with_offsets('compact'),
             motor_factory=lambda j: SimpleMotor(inertia_kgm2=1.0, friction_nms=0.0,
                                                 velocity_radps=speeds[j.name]))
-    assert wait_until(lambda: r.hw.cycles > 20)
+    r.step(20)
     sample = r.hw.read()
     for j, joint in enumerate(r.config.joints):
         one_count = math.tau / (joint.counts_per_rev * joint.gear_ratio * r.hw.backend.period_s)
@@ -141,13 +157,32 @@ def test_missing_drive_at_bring_up_names_the_joint(rig):
         r.hw.start()
 
 
-def test_drive_reacts_to_lost_master_heartbeat(rig):
-    """The only protection when the host process dies: 0x1016 + 0x6007 on the drive."""
+def test_drives_reach_their_safe_state_within_their_timeout_when_the_host_stops(rig):
+    """The only protection when the host process dies: 0x1016 + 0x6007 on the drive. The
+    host cycles stop (no SYNC, no master heartbeat); on the drives' clock each one must be
+    without torque (FAULT 0x8130, torque 0) no later than its consumer time (20 ms, the
+    shipped limit) after the last heartbeat, and not before it."""
     r = rig('cia402')
     r.enable()
-    r.runner.stop()                       # the host stops: no SYNC, no master heartbeat
-    drive = r.drive('FR_knee')
-    assert wait_until(lambda: drive.fsa is c.DriveState.FAULT, 2.0)
+    assert r.command(np.full(12, 1.0))[0]
+    r.step(10)
+    assert all(d.commanded_torque_nm != 0.0 for d in r.robot.drives.values())
+    last = max(d.last_master_heartbeat_s for d in r.robot.drives.values())
+    timeout = r.config.drive_timeout_s
+    assert timeout <= 0.02 and all(d.consumer_timeout_s == timeout
+                                   for d in r.robot.drives.values())
+    r.clock.t = last + timeout - 0.001           # just before: still powered
+    assert r.robot.wait_ticked(r.clock.t)
+    assert not any(d.safe for d in r.robot.drives.values())
+    r.clock.t = last + timeout + 0.001           # just after: every drive safe
+    assert r.robot.wait_ticked(r.clock.t)
+    for name, drive in r.robot.drives.items():
+        assert drive.safe and drive.fsa is c.DriveState.FAULT, name
+        assert drive.heartbeat_lost_at_s <= drive.last_master_heartbeat_s + timeout + 1.001e-3
+    # and the host, when it comes back, sees the heartbeat EMCY as a drive fault
+    r.clock.t += 0.005
+    r.step(2)
+    assert r.hw.state is RobotState.FAULT and '0x8130' in r.hw.safety.reason
 
 
 @pytest.mark.parametrize('protocol', ['cia402', 'mit'])
@@ -155,7 +190,6 @@ def test_lock_step_on_injected_time_with_an_external_physics_model(rig, protocol
     """What a simulator does: its joints are the motors, time is its own, and every cycle
     waits for the drives' answers. Joint-side model: J qdd = tau, J = 0.5 kg m^2."""
     from srbmpc_ros.hardware.emulators import external_motor_for_joint
-    from srbmpc_ros.hardware.safety import RobotState
     state = {name: [0.0, 0.0] for name in JOINT_NAMES}
     applied = {name: 0.0 for name in JOINT_NAMES}
 
@@ -164,20 +198,17 @@ def test_lock_step_on_injected_time_with_an_external_physics_model(rig, protocol
             applied[name] = tau
         return external_motor_for_joint(joint, lambda name=joint.name: tuple(state[name]),
                                         on_tau)
-    r = rig(protocol, motor_factory=motor, start=False, command_timeout_s=1.0)
-    r.hw.start()
-    t, dt = 100.0, 0.002
+    r = rig(protocol, motor_factory=motor, rate_hz=500.0, command_timeout_s=1.0)
+    dt = r.period_s
     for step in range(400):
         if step == 5:
-            assert r.hw.enable(t)[0]
+            assert r.hw.enable()[0]
         if step >= 5:
-            r.hw.submit_command(r.hw.names, [], [], [-0.5] * 12, t)
-        r.hw.cycle(t)
-        assert r.hw.wait_feedback(1.0), step
+            r.command([-0.5] * 12)
+        r.step()
         for name in JOINT_NAMES:                         # the simulator's physics step
             state[name][1] += applied[name] / 0.5 * dt
             state[name][0] += state[name][1] * dt
-        t += dt
     assert r.hw.state is RobotState.ENABLED, r.hw.safety.reason
     assert r.hw.backend.missed_total.tolist() == [1] * 12     # only the very first cycle
     # -0.5 N m on 0.5 kg m^2 for ~0.78 s: q ~ -0.3 rad, the same on both sides of the bus

@@ -59,3 +59,44 @@ def test_hardware_layer_imports_without_rclpy():
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.parametrize('protocol', ['cia402', 'mit'])
+def test_shipped_drive_timeouts_stop_the_drives_within_20_ms(protocol):
+    config = load_hardware_config(config_path('hardware', f'panther_{protocol}.yaml'))
+    assert 0 < config.drive_timeout_s <= 0.02
+    if protocol == 'cia402':
+        assert config.abort_connection_option in (1, 2, 3)
+        assert config.master_heartbeat_period_s <= config.drive_timeout_s / 2
+
+
+@pytest.mark.parametrize('protocol, change, message', [
+    ('cia402', {'heartbeat': {'drive_consumer_timeout_s': 0.05}},
+     'drive_consumer_timeout_s 0.05 s is longer than 0.02 s'),
+    ('cia402', {'heartbeat': {'master_period_s': 0.015}},
+     'master_period_s 0.015 s must be at most half'),
+    ('cia402', {'abort_connection_option': 0}, 'abort_connection_option 0 \\(no reaction\\)'),
+    ('cia402', {'can_timeout_s': 0.01}, 'can_timeout_s is the MIT firmware timeout'),
+    ('mit', {'can_timeout_s': 0.025}, 'can_timeout_s 0.025 s is longer than 0.02 s'),
+    ('mit', {'can_timeout_s': 0.0}, 'can_timeout_s must be > 0'),
+])
+def test_drive_side_timeouts_longer_than_20_ms_are_refused(protocol, change, message):
+    data = shipped_config_dict(protocol)
+    for key, value in change.items():
+        if isinstance(value, dict):
+            data.setdefault(key, {}).update(value)
+        else:
+            data[key] = value
+    with pytest.raises(ConfigError, match=message):
+        hardware_config_from_dict(data, 'test.yaml')
+
+
+@pytest.mark.parametrize('protocol, rate_hz', [('cia402', 80.0), ('mit', 60.0)])
+def test_a_rate_that_cannot_keep_the_drives_alive_is_refused(protocol, rate_hz):
+    """Two keep-alives (CiA 402 master heartbeat, MIT command) must fit in the drives'
+    20 ms timeout: below 100 Hz they do not."""
+    from srbmpc_ros.hardware.interface import HardwareInterface, InterfaceSettings
+    config = load_hardware_config(config_path('hardware', f'panther_{protocol}.yaml'))
+    with pytest.raises(ConfigError, match=rf'rate_hz {rate_hz:g} Hz keeps the drives alive'):
+        HardwareInterface(config, lambda ch: pytest.fail('opened a bus'),
+                          InterfaceSettings(rate_hz=rate_hz))

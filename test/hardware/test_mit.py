@@ -1,4 +1,5 @@
-"""MIT motor protocol: golden frame, clamping, both reply lengths, 12 motors round trip."""
+"""MIT motor protocol: golden frame, clamping, both reply lengths, 12 motors round trip, the
+command's own gains on the motor, and the firmware's timeout when the host stops."""
 import numpy as np
 import pytest
 
@@ -6,8 +7,6 @@ from srbmpc_ros.errors import MessageError
 from srbmpc_ros.hardware import mit_motor as mit
 from srbmpc_ros.hardware.joint_config import JOINT_NAMES, MitRanges
 from srbmpc_ros.hardware.motor_models import ExternalMotor
-
-from hw_rig import wait_until
 
 pytestmark = pytest.mark.hardware
 
@@ -60,7 +59,8 @@ def test_twelve_motors_feedback_round_trip(rig, reply_bytes):
     r = rig('mit', edit=with_offsets, motor_factory=fixed_motors)
     for drive in r.robot.drives.values():
         drive.reply_bytes = reply_bytes
-    assert wait_until(lambda: r.hw.cycles > 5 and r.hw.backend.missed.max() == 0)
+    r.step(6)
+    assert r.hw.backend.missed.max() == 0
     sample = r.hw.read()
     for j, joint in enumerate(r.config.joints):
         n, s = joint.gear_ratio, joint.sign
@@ -76,6 +76,26 @@ def standing_motors(joint):
     return ExternalMotor(position_rad=OFFSETS[joint.name] - 0.2 * joint.sign * joint.gear_ratio)
 
 
+def assert_motor_commands(r, q_des, qd_des, effort, kp, kd):
+    """Each motor got p = offset + s N q_des (where kp > 0: without kp the backend holds p
+    at the motor's position), v = s N qd_des (0 where kd = 0), kp/N^2 and kd/N^2 clamped to
+    its firmware ranges, t = s effort / N, to within one quantum of each field."""
+    for j, joint in enumerate(r.config.joints):
+        n, s = joint.gear_ratio, joint.sign
+        ranges = joint.mit_ranges
+        got = r.drive(joint.name).command
+        if kp[j] > 0:
+            assert got.p_des_rad == pytest.approx(OFFSETS[joint.name] + s * n * q_des[j],
+                                                  abs=P_QUANTUM), joint.name
+        assert got.v_des_radps == pytest.approx(s * n * qd_des[j] if kd[j] > 0 else 0.0,
+                                                abs=V_QUANTUM), joint.name
+        assert got.kp == pytest.approx(np.clip(kp[j] / n ** 2, *ranges.kp),
+                                       abs=KP_QUANTUM), joint.name
+        assert got.kd == pytest.approx(np.clip(kd[j] / n ** 2, *ranges.kd),
+                                       abs=KD_QUANTUM), joint.name
+        assert got.t_ff_nm == pytest.approx(s * effort[j] / n, abs=T_QUANTUM), joint.name
+
+
 def test_twelve_motors_enter_motor_mode_and_commands_round_trip(rig):
     r = rig('mit', edit=with_offsets, motor_factory=standing_motors)
     r.enable()
@@ -84,30 +104,56 @@ def test_twelve_motors_enter_motor_mode_and_commands_round_trip(rig):
     q_des = np.linspace(-0.4, 0.1, 12)
     qd_des = np.linspace(-1.0, 1.0, 12)
     assert r.command(effort, q_des, qd_des)[0]
-    assert wait_until(lambda: r.hw.diagnostics()['joints']['HR_knee']['mode'] == 'command')
-    for j, joint in enumerate(r.config.joints):
-        n, s = joint.gear_ratio, joint.sign
-        drive = r.drive(joint.name)
-        want = mit.MitCommand(OFFSETS[joint.name] + s * n * q_des[j], s * n * qd_des[j],
-                              joint.command_kp / n ** 2, joint.command_kd / n ** 2,
-                              s * effort[j] / n)
-        assert wait_until(lambda d=drive, w=want: abs(d.command.t_ff_nm - w.t_ff_nm) <=
-                          T_QUANTUM), joint.name
-        got = drive.command
-        assert got.p_des_rad == pytest.approx(want.p_des_rad, abs=P_QUANTUM)
-        assert got.v_des_radps == pytest.approx(want.v_des_radps, abs=V_QUANTUM)
-        assert got.kp == pytest.approx(want.kp, abs=KP_QUANTUM)
-        assert got.kd == pytest.approx(want.kd, abs=KD_QUANTUM)
+    r.step()
+    assert r.hw.diagnostics()['joints']['HR_knee']['mode'] == 'command'
+    kp = [j.command_kp for j in r.config.joints]           # the description's gains
+    kd = [j.command_kd for j in r.config.joints]
+    assert_motor_commands(r, q_des, qd_des, effort, kp, kd)
     r.hw.disable()
-    assert wait_until(lambda: not any(d.motor_mode for d in r.robot.drives.values()))
-    assert all(d.last_frame == mit.EXIT_MOTOR_MODE or not d.motor_mode
-               for d in r.robot.drives.values())
+    r.step()
+    assert not any(d.motor_mode for d in r.robot.drives.values())
+    assert all(d.last_frame == mit.EXIT_MOTOR_MODE for d in r.robot.drives.values())
 
 
-def test_motor_firmware_goes_limp_without_commands(rig):
-    r = rig('mit')
+def test_command_gains_go_to_the_motor_clamped_to_its_ranges(rig):
+    """A command carrying its own per-joint gains: the motors run those (kp/N^2, kd/N^2),
+    not the description's; gains beyond a firmware range arrive clamped to it."""
+    r = rig('mit', edit=with_offsets, motor_factory=standing_motors)
     r.enable()
-    drive = r.drive('FL_knee')
-    r.runner.stop()
-    assert wait_until(lambda: drive.limp, 1.0)
-    assert drive.command.kp == drive.command.kd == drive.command.t_ff_nm == 0.0
+    effort = np.linspace(-3.0, 3.0, 12)
+    q_des = np.linspace(-0.3, 0.0, 12)
+    qd_des = np.linspace(0.5, -0.5, 12)
+    kp = np.linspace(0.0, 55.0, 12)
+    kd = np.linspace(1.5, 0.1, 12)
+    kp[3], kd[7] = 1e4, 50.0           # beyond the 500 / 5 motor-side ranges (N = 1 there)
+    assert r.command(effort, q_des, qd_des, gains=(kp, kd))[0]
+    r.step()
+    assert_motor_commands(r, q_des, qd_des, effort, kp, kd)
+    assert r.drive('FR_hip_abad').command.kp == pytest.approx(500.0, abs=KP_QUANTUM)
+    assert r.drive('HL_hip_pitch').command.kd == pytest.approx(5.0, abs=KD_QUANTUM)
+    described = [j.command_kp / j.gear_ratio ** 2 for j in r.config.joints]
+    assert any(abs(r.drive(j.name).command.kp - described[k]) > 1.0
+               for k, j in enumerate(r.config.joints))
+
+
+def test_motors_go_limp_within_their_timeout_when_the_host_stops(rig):
+    """The firmware's CAN timeout (can_timeout_s, 20 ms shipped): on the motors' clock, no
+    command for longer than it leaves every motor limp (kp = kd = t = 0, no torque), and
+    not before."""
+    r = rig('mit', edit=with_offsets, motor_factory=standing_motors)
+    r.enable()
+    assert r.command(np.full(12, 2.0), np.zeros(12), np.zeros(12))[0]
+    r.step(5)
+    assert all(d.commanded_torque_nm != 0.0 for d in r.robot.drives.values())
+    last = max(d.last_command_s for d in r.robot.drives.values())
+    timeout = r.config.drive_timeout_s
+    assert timeout <= 0.02 and all(d.timeout_s == timeout for d in r.robot.drives.values())
+    r.clock.t = last + timeout - 0.001
+    assert r.robot.wait_ticked(r.clock.t)
+    assert not any(d.limp for d in r.robot.drives.values())
+    r.clock.t = last + timeout + 0.001
+    assert r.robot.wait_ticked(r.clock.t)
+    for name, drive in r.robot.drives.items():
+        assert drive.safe and drive.limp, name
+        assert drive.command.kp == drive.command.kd == drive.command.t_ff_nm == 0.0
+        assert drive.limp_at_s <= drive.last_command_s + timeout + 1.001e-3
