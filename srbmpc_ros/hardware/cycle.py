@@ -12,8 +12,8 @@ which no step has completed since the previous one: at `stall_cycles` such wake-
 the stalled step began (later only if the watchdog itself is held up). Counting wake-ups
 rather than comparing clock times means a stall of the whole process (both threads
 descheduled) is not mistaken for a dead cycle: after it the cycle thread, overdue, runs
-before the watchdog's next wake-up. Once dead, the runner never steps again (a stalled step that returns is the last);
-`on_dead(reason)` is called exactly once.
+before the watchdog's next wake-up. Once dead, the runner never steps again (a stalled
+step that returns is the last); `on_dead(reason)` is called exactly once.
 """
 import contextlib
 import threading

@@ -31,6 +31,11 @@ class OrientationInput:
         self.accepted = self.rejected = 0
         self.last_rejection = ''
 
+    @property
+    def last_valid_s(self) -> float:
+        """Arrival time of the newest valid orientation (s; -inf: none yet)."""
+        return self._t_s
+
     def accept(self, roll_rad: float, pitch_rad: float, t_s: float) -> None:
         """A valid orientation arrived at t_s. Raises MessageError (and counts the
         rejection) for a non-finite angle."""

@@ -10,9 +10,10 @@ stamped with the time the drives sampled it), `diagnostics` (diagnostic_msgs/
 DiagnosticArray). Services `~/enable`, `~/disable`, `~/reset` (std_srvs/Trigger).
 
 mode realtime (default): the control cycle runs in its own thread at rate_hz on the wall
-clock; a watchdog declares the node FAULT when the cycle raises or misses two cycles, after
-which nothing is published on joint_states and nothing is sent to the drives (their own
-timeouts, <= 20 ms, take them to their safe state). mode lockstep (the hardware-in-the-loop
+clock; a watchdog declares the node FAULT when the cycle raises or misses
+cycle_stall_cycles (default 2) cycles in a row, after which nothing is published on
+joint_states and nothing is sent to the drives (their own timeouts, <= 20 ms, take them to
+their safe state). mode lockstep (the hardware-in-the-loop
 rehearsal only, nodes/hil_plant.py; needs emulate_drives): the simulator calls
 `lockstep_cycle(t_s)` on its clock, which is also the emulated drives' clock; the services
 then answer without waiting for cycles.
@@ -101,10 +102,6 @@ class HardwareInterfaceNode(Node):
         for channel, load in self.hardware.bus_loads.items():
             self.get_logger().info(f'{channel}: worst-case bus load {100 * load:.1f} % at '
                                    f'{p["rate_hz"]:g} Hz')
-        if not self.lockstep:
-            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'], clock=clock,
-                                      on_dead=self._on_cycle_dead)
-            self.runner.start()
         self._enable_timeout_s = p['enable_timeout_s']
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
@@ -122,6 +119,11 @@ class HardwareInterfaceNode(Node):
         if not self.lockstep:
             self.create_timer(1.0 / p['publish_rate_hz'], self._publish_state)
         self.create_timer(p['diagnostics_period_s'], self._publish_diagnostics)
+        if not self.lockstep:                 # last: nothing else of the set-up competes
+            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'], clock=clock,
+                                      on_dead=self._on_cycle_dead,
+                                      stall_cycles=p['cycle_stall_cycles'])
+            self.runner.start()
 
     # --- callbacks -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

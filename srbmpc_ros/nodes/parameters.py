@@ -223,6 +223,9 @@ HARDWARE = (
           ' orientation beyond which enabling is refused and, powered, it is a tilt fault',
           (0.005, 5.0)),
     Param('estop_action', STRING, 'damp', 'what the e-stop does', choices=('damp', 'disable')),
+    Param('cycle_stall_cycles', INTEGER, 2, 'realtime: the node faults when the control'
+          ' cycle misses this many cycles in a row (its thread stalled) or raises',
+          (2, 1000)),
     Param('publish_rate_hz', DOUBLE, 250.0, 'joint_states publication rate (Hz; each new'
           ' sample once, stamped with its sample time)', (1.0, 1000.0)),
     DIAGNOSTICS,

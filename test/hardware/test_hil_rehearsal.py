@@ -6,7 +6,8 @@ Acceptance (issue 5): panther stands and trots at 0.3 m/s with every joint going
 CAN node and the emulators; no fall = body height above 60 % of nominal and |roll|, |pitch|
 within 20 deg; mean forward speed within 10 % of the command; the drives still enabled, no
 lock-step or CAN answer timeout. The 10 s acceptance run takes ~50 s wall here, so it is in
-the default tier; the stand-then-trot and MIT runs are `slow`. No threshold is a wall time.
+the default tier; the stand-then-trot and MIT runs are `slow`. No threshold is a wall time;
+the emulated drives keep the plant's time (heartbeats and dead-man timeouts on sim time).
 """
 import numpy as np
 import pytest
@@ -35,9 +36,14 @@ def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
     assert can['state'] == 'enabled', can
     assert can['cycle_timeouts'] == 0, can
     assert can['cycles'] == round(duration_s * can['rate_hz']), can
-    # every step's command went through the hardware node; only the very first preroll
-    # cycle (before any drive had answered) lacks feedback
-    assert can['commands_accepted'] == can['cycles'] and can['commands_rejected'] == 0, can
+    # every step's command went through the hardware node: the plant moves on only when
+    # the command stamped with its step has arrived (no lock-step timeout above) and none
+    # was rejected. Counted commands are not exactly the cycles: a resend of a step's
+    # sensors may bring its command twice, and the last step's answer may still be on its
+    # way when the run stops (after it the plant has nothing to wait for)
+    assert can['command_timeouts'] == 0 and can['commands_rejected'] == 0, can
+    assert can['commands_accepted'] >= can['cycles'] - 1, can
+    # only the very first preroll cycle (before any drive had answered) lacks feedback
     assert can['missed_feedback_total'] == 12, can
     assert abs(s['mean_vx_mps'] - VX) < speed_tolerance * VX, s
 
@@ -88,9 +94,9 @@ def test_hardware_lockstep_needs_emulated_drives():
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        with pytest.raises(ConfigError, match='lockstep needs emulate_drives'):
+        with pytest.raises(ConfigError, match='needs emulate_drives'):
             HardwareInterfaceNode(context=context, parameter_overrides=[
                 Parameter('interface', Parameter.Type.STRING, 'virtual'),
-                Parameter('lockstep', Parameter.Type.BOOL, True)])
+                Parameter('mode', Parameter.Type.STRING, 'lockstep')])
     finally:
         rclpy.shutdown(context=context)

@@ -11,7 +11,8 @@ from srbmpc_ros.nodes import parameters as P  # noqa: E402
 README = Path(__file__).resolve().parents[2] / 'README.md'
 TABLES = {'sim_node': P.SIM, 'state_estimator_node': P.ESTIMATOR,
           'gait_scheduler_node': P.SCHEDULER, 'mpc_node': P.MPC,
-          'leg_controller_node': P.LEG_CONTROLLER, 'bringup': P.BRINGUP}
+          'leg_controller_node': P.LEG_CONTROLLER, 'bringup': P.BRINGUP,
+          'hardware_interface_node': P.HARDWARE}
 
 
 def readme_rows(node):
