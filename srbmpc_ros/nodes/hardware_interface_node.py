@@ -64,6 +64,9 @@ class HardwareInterfaceNode(Node):
         self._last_state: Optional[JointState] = None
         self._published_t_s = -float('inf')    # sample time of the last joint_states
         self.states_published = 0
+        self._newest_command_ns = -1            # stamp of the newest accepted command
+        self._newest_command_s = -float('inf')  # its arrival (interface clock)
+        self.commands_stale = 0
         try:
             self._setup(motor_factory, clock)
         except (ConfigError, HardwareError):
@@ -127,13 +130,27 @@ class HardwareInterfaceNode(Node):
 
     # --- callbacks -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:
-        ok, reason = self.hardware.submit_command(msg.name, msg.position, msg.velocity,
-                                                  msg.effort)
-        if not ok:
-            self.get_logger().warning(f'joint command rejected: {reason}',
-                                      throttle_duration_sec=1.0)
+        """joint_commands: validated by the interface (a rejected one is counted, the last
+        valid one stays in force). One stamped before the newest accepted command while that
+        one is still in force (arrived within command_timeout_s: a late duplicate, e.g. an
+        answer to a lock-step resend) is ignored and counted as stale: an older command never
+        replaces a newer one. Equal stamps (or unstamped, 0) pass, and so does any stamp
+        after a gap (a restarted sender, a clock that jumped back)."""
+        stamp, now = cv.stamp_ns(msg.header.stamp), self.hardware.now()
+        in_force = now - self._newest_command_s <= self.hardware.settings.command_timeout_s
+        if stamp < self._newest_command_ns and in_force:
+            self.commands_stale += 1
+            ok = True
+        else:
+            ok, reason = self.hardware.submit_command(msg.name, msg.position, msg.velocity,
+                                                      msg.effort, now)
+            if ok:
+                self._newest_command_ns, self._newest_command_s = stamp, now
+            else:
+                self.get_logger().warning(f'joint command rejected: {reason}',
+                                          throttle_duration_sec=1.0)
         if self.command_listener is not None:
-            self.command_listener(cv.stamp_ns(msg.header.stamp), ok)
+            self.command_listener(stamp, ok)
 
     def _on_estop(self, msg: Bool) -> None:
         self.hardware.set_estop(msg.data)
@@ -148,9 +165,13 @@ class HardwareInterfaceNode(Node):
         try:
             reading = cv.imu_from_msg(msg)
             roll, pitch = roll_pitch_from_quaternion(*(float(v) for v in reading.quat_xyzw))
-            self.hardware.set_orientation(roll, pitch)
         except (MessageError, ValueError) as err:
             self.hardware.reject_orientation(str(err))
+            self.get_logger().warning(f'imu/data rejected: {err}', throttle_duration_sec=1.0)
+            return
+        try:
+            self.hardware.set_orientation(roll, pitch)
+        except MessageError as err:                      # counted by the interface
             self.get_logger().warning(f'imu/data rejected: {err}', throttle_duration_sec=1.0)
 
     def _on_cycle_dead(self, reason: str) -> None:
@@ -236,6 +257,7 @@ class HardwareInterfaceNode(Node):
     def _publish_diagnostics(self) -> None:
         diag = self.hardware.diagnostics()
         diag['joint_states_published'] = self.states_published
+        diag['commands_stale'] = self.commands_stale
         self._diag_pub.publish(diagnostics_message(diag, self.get_clock().now().to_msg(),
                                                    self.get_name()))
 

@@ -5,9 +5,13 @@ motors are the PyBullet robot's joints (nodes/hil_plant.py), lock-step on sim ti
 Acceptance (issue 5): panther stands and trots at 0.3 m/s with every joint going through the
 CAN node and the emulators; no fall = body height above 60 % of nominal and |roll|, |pitch|
 within 20 deg; mean forward speed within 10 % of the command; the drives still enabled, no
-lock-step or CAN answer timeout. The 10 s acceptance run takes ~50 s wall here, so it is in
-the default tier; the stand-then-trot and MIT runs are `slow`. No threshold is a wall time;
-the emulated drives keep the plant's time (heartbeats and dead-man timeouts on sim time).
+lock-step or CAN answer timeout. The 10 s acceptance run takes ~50 s wall on a quiet machine
+and 190 s at a load average of 8 (more than pytest's 600 s guard at 11 with a CPU burner),
+so it is `slow` with the stand-then-trot and MIT runs; the default tier runs the trot's
+first second twice through the same checks except the mean speed (the start-up transient
+dominates one second) and requires the two runs to be identical. No threshold is a wall
+time; the emulated drives keep the plant's time (heartbeats and dead-man timeouts on sim
+time).
 """
 import numpy as np
 import pytest
@@ -28,6 +32,7 @@ SPEED_TOLERANCE = 0.10
 
 
 def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
+    """The acceptance checks; speed_tolerance None: all but the mean speed."""
     s, can = run.summary, run.can
     print(s, can)
     assert not s['fell'], s
@@ -45,9 +50,12 @@ def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
     assert can['commands_accepted'] >= can['cycles'] - 1, can
     # only the very first preroll cycle (before any drive had answered) lacks feedback
     assert can['missed_feedback_total'] == 12, can
-    assert abs(s['mean_vx_mps'] - VX) < speed_tolerance * VX, s
+    if speed_tolerance is not None:
+        assert abs(s['mean_vx_mps'] - VX) < speed_tolerance * VX, s
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_hil_trot_10s_cia402_acceptance():
     """The acceptance run: from the standing start (drives enabled, robot at rest), 10 s of
     trot at 0.3 m/s through 12 CiA 402 drives at 1 kHz with the shipped configuration."""
@@ -57,6 +65,7 @@ def test_hil_trot_10s_cia402_acceptance():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_hil_stand_then_trot_10s_at_the_robots_velocity_limit():
     """Stand 1 s (gait stand), then trot 10 s. The switch's first swing reaches ~27 rad/s at
     the knee through the 2-cycle CAN loop delay (13 rad/s in sim_node): above the shipped
@@ -67,15 +76,19 @@ def test_hil_stand_then_trot_10s_at_the_robots_velocity_limit():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_hil_trot_mit_motors():
     _check(run_hil(duration_s=4.0, vx=VX, stand_s=0.0, protocol='mit'), 4.0,
            speed_tolerance=0.15)
 
 
-def test_hil_lockstep_runs_repeat_exactly():
-    a = run_hil(duration_s=0.6, vx=VX, stand_s=0.0)
-    b = run_hil(duration_s=0.6, vx=VX, stand_s=0.0)
-    assert a.record.p.shape == b.record.p.shape and a.record.p.shape[0] >= 60
+def test_hil_first_second_of_trot_passes_the_checks_and_repeats_exactly():
+    a = run_hil(duration_s=1.0, vx=VX, stand_s=0.0)
+    b = run_hil(duration_s=1.0, vx=VX, stand_s=0.0)
+    for run in (a, b):
+        _check(run, 1.0, speed_tolerance=None)
+    assert run.summary['distance_m'] > 0.5 * VX * 1.0, run.summary    # it does walk off
+    assert a.record.p.shape == b.record.p.shape and a.record.p.shape[0] >= 100
     np.testing.assert_array_equal(a.record.p, b.record.p)
 
 

@@ -206,7 +206,19 @@ def test_node_obeys_services_estop_and_refuses_bad_commands_and_bad_imu(context)
             return abs(drive.commanded_torque_nm - 1.0 / gear) < 1e-3
         assert bench.spin_until(commanded)
 
+        # a late command stamped before the newest one is ignored (counted as stale)
+        fresh, late = command([1.0] * 12), command([3.0] * 12)
+        fresh.header.stamp, late.header.stamp = cv.to_stamp(2_000), cv.to_stamp(1_000)
+        assert bench.spin_until(lambda: bench.commands.publish(fresh) or
+                                node._newest_command_ns == 2_000)
+        assert bench.spin_until(lambda: bench.commands.publish(late) or node.commands_stale)
+        bench.send_imu((0.0, 0.0, 0.0, 1.0))
+        bench.cycle(1)
+        assert abs(drive.commanded_torque_nm - 1.0 / gear) < 1e-3
+        assert node.commands_stale >= 1
+
         bad = command([1.0] * 12)
+        bad.header.stamp = cv.to_stamp(3_000)
         bad.effort[5] = math.nan
         assert bench.spin_until(lambda: bench.commands.publish(bad) or hw.commands_rejected > 0)
         bench.send_imu((0.0, 0.0, 0.0, 1.0))
