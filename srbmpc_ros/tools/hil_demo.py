@@ -58,33 +58,49 @@ def hardware_config_with_velocity_limit(robot: str, protocol: str, limit_radps: 
 def run_hil(duration_s: float = 10.0, vx: float = 0.3, stand_s: float = 1.0,
             protocol: str = 'cia402', rate_hz: float = 1000.0, robot: str = 'panther',
             velocity_limit_radps: Optional[float] = None,
-            wall_limit_s: float = 1800.0) -> HilRun:
+            wall_limit_s: float = 1800.0, wait_s: Optional[float] = None) -> HilRun:
     """Run the rehearsal in its own rclpy context and return what happened.
-    velocity_limit_radps: replace the hardware config's joint velocity limits (FAULT beyond)."""
+    velocity_limit_radps: replace the hardware config's joint velocity limits (FAULT beyond).
+    wait_s: wall seconds (<= 60) every lock-step wait allows before it gives up and counts a
+    timeout (the stack nodes' input_wait_s, the plant's lockstep_timeout_s and
+    feedback_timeout_s); None: their defaults. Tests on a loaded machine give it room."""
     with tempfile.TemporaryDirectory(prefix='srbmpc_hil_') as folder:
         hardware = [Parameter('protocol', Parameter.Type.STRING, protocol)]
         if velocity_limit_radps is not None:
             hardware.append(Parameter('hardware_config', Parameter.Type.STRING,
                                       hardware_config_with_velocity_limit(
                                           robot, protocol, velocity_limit_radps, folder)))
-        return _run(duration_s, vx, stand_s, hardware, rate_hz, robot, wall_limit_s)
+        return _run(duration_s, vx, stand_s, hardware, rate_hz, robot, wall_limit_s, wait_s)
 
 
-def _run(duration_s, vx, stand_s, hardware, rate_hz, robot, wall_limit_s) -> HilRun:
+def _waits(wait_s: Optional[float]) -> dict:
+    """Per-node parameter overrides giving every lock-step wait `wait_s` wall seconds."""
+    if wait_s is None:
+        return {}
+    wait = Parameter('input_wait_s', Parameter.Type.DOUBLE, float(wait_s))
+    plant = [Parameter(name, Parameter.Type.DOUBLE, float(wait_s))
+             for name in ('lockstep_timeout_s', 'feedback_timeout_s')]
+    return {'hil_plant': plant, **{name: [wait] for name in (
+        'state_estimator_node', 'gait_scheduler_node', 'mpc_node', 'leg_controller_node')}}
+
+
+def _run(duration_s, vx, stand_s, hardware, rate_hz, robot, wall_limit_s, wait_s) -> HilRun:
     context = rclpy.Context()
     rclpy.init(context=context)
     stack = None
     channels = [f'hil-{uuid.uuid4().hex[:8]}-{i}' for i in range(4)]   # private buses
     try:
         first_gait = 'stand' if stand_s > 0 else 'trot'
+        waits = _waits(wait_s)
+        overrides = {
+            'hil_plant': [Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-6)],
+            'hardware': [*hardware, Parameter('channels', Parameter.Type.STRING_ARRAY,
+                                              channels)],
+            'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING, first_gait)]}
+        for name, extra in waits.items():
+            overrides[name] = [*overrides.get(name, []), *extra]
         stack = Stack('hardware', robot, context=context, hil=True, hil_rate_hz=rate_hz,
-                      overrides={
-                          'hil_plant': [Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-6)],
-                          'hardware': [*hardware,
-                                       Parameter('channels', Parameter.Type.STRING_ARRAY,
-                                                 channels)],
-                          'gait_scheduler_node': [Parameter('gait', Parameter.Type.STRING,
-                                                            first_gait)]})
+                      overrides=overrides)
         probe = Probe(context)
         executor = make_executor('events', context)
         for node in [*stack.nodes, probe]:

@@ -45,8 +45,9 @@ def test_statusword_decoding_and_host_state_machine_reach_operation():
     assert machine.controlword(c.DriveState.FAULT) == 0x00
     machine.request_fault_reset()
     assert [machine.controlword(c.DriveState.FAULT) for _ in range(3)] == [0x00, 0x80, 0x00]
-    # a reset requested while the drive's state is not known yet (a bus just reopened)
-    # waits for it instead of being dropped
+    # a reset requested while the drive's state is not known yet (a bus just reopened, the
+    # faulted joint off) waits for it instead of being dropped
+    machine.enabled = False
     machine.request_fault_reset()
     assert machine.controlword(c.DriveState.UNKNOWN) == 0x00 and machine.reset_pending
     assert [machine.controlword(c.DriveState.FAULT) for _ in range(2)] == [0x00, 0x80]

@@ -29,6 +29,12 @@ from srbmpc_ros.tools.hil_demo import run_hil  # noqa: E402
 
 VX = 0.3
 SPEED_TOLERANCE = 0.10
+#: wall seconds any lock-step wait allows before counting a timeout: a budget for a slow
+#: step on a loaded machine (at a CPU burner's load steps took up to 2.3 s), not a threshold;
+#: a message that is really lost still shows as a timeout, only later
+WAIT_S = 60.0
+#: wall budget of a 10 s run (lock-step runs at 0.005-0.2 of real time here)
+WALL_LIMIT_S = 3400.0
 
 
 def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
@@ -59,7 +65,8 @@ def _check(run, duration_s, speed_tolerance=SPEED_TOLERANCE):
 def test_hil_trot_10s_cia402_acceptance():
     """The acceptance run: from the standing start (drives enabled, robot at rest), 10 s of
     trot at 0.3 m/s through 12 CiA 402 drives at 1 kHz with the shipped configuration."""
-    run = run_hil(duration_s=10.0, vx=VX, stand_s=0.0)
+    run = run_hil(duration_s=10.0, vx=VX, stand_s=0.0, wait_s=WAIT_S,
+                  wall_limit_s=WALL_LIMIT_S)
     _check(run, 10.0)
     assert run.summary['distance_m'] > 0.9 * VX * 10.0
 
@@ -70,7 +77,8 @@ def test_hil_stand_then_trot_10s_at_the_robots_velocity_limit():
     """Stand 1 s (gait stand), then trot 10 s. The switch's first swing reaches ~27 rad/s at
     the knee through the 2-cycle CAN loop delay (13 rad/s in sim_node): above the shipped
     placeholder limit of 25 rad/s (a FAULT), so this run uses the robot description's 30."""
-    run = run_hil(duration_s=11.0, vx=VX, stand_s=1.0, velocity_limit_radps=30.0)
+    run = run_hil(duration_s=11.0, vx=VX, stand_s=1.0, velocity_limit_radps=30.0,
+                  wait_s=WAIT_S, wall_limit_s=WALL_LIMIT_S)
     _check(run, 11.0, speed_tolerance=1.0)
     assert abs(run.summary['trot_mean_vx_mps'] - VX) < SPEED_TOLERANCE * VX, run.summary
 
@@ -78,13 +86,13 @@ def test_hil_stand_then_trot_10s_at_the_robots_velocity_limit():
 @pytest.mark.slow
 @pytest.mark.timeout(3600)
 def test_hil_trot_mit_motors():
-    _check(run_hil(duration_s=4.0, vx=VX, stand_s=0.0, protocol='mit'), 4.0,
-           speed_tolerance=0.15)
+    _check(run_hil(duration_s=4.0, vx=VX, stand_s=0.0, protocol='mit', wait_s=WAIT_S,
+                   wall_limit_s=WALL_LIMIT_S), 4.0, speed_tolerance=0.15)
 
 
 def test_hil_first_second_of_trot_passes_the_checks_and_repeats_exactly():
-    a = run_hil(duration_s=1.0, vx=VX, stand_s=0.0)
-    b = run_hil(duration_s=1.0, vx=VX, stand_s=0.0)
+    a = run_hil(duration_s=1.0, vx=VX, stand_s=0.0, wait_s=WAIT_S)
+    b = run_hil(duration_s=1.0, vx=VX, stand_s=0.0, wait_s=WAIT_S)
     for run in (a, b):
         _check(run, 1.0, speed_tolerance=None)
     assert run.summary['distance_m'] > 0.5 * VX * 1.0, run.summary    # it does walk off

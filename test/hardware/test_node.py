@@ -166,10 +166,12 @@ def test_node_obeys_services_estop_and_refuses_bad_commands_and_bad_imu(context)
     try:
         node, hw = bench.node, bench.node.hardware
         bench.cycle(3)
-        assert bench.spin_until(lambda: bench.states and bench.diagnostics)
+        # lock-step: joint_states carry the stamp of the cycle that read them
+        last = cv.seconds_to_ns(bench.clock.t - bench.period_s)
+        assert bench.spin_until(lambda: bench.diagnostics and bench.states and
+                                cv.stamp_ns(bench.states[-1].header.stamp) == last)
         state = bench.states[-1]
         assert tuple(state.name) == JOINT_NAMES and len(state.position) == 12
-        assert cv.stamp_ns(state.header.stamp) == cv.seconds_to_ns(bench.clock.t - 0.005)
         assert bench.diagnostics[-1].status[0].message.startswith('disabled')
 
         answer = bench.call('enable')                       # no IMU yet
