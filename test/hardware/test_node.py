@@ -288,8 +288,9 @@ def test_realtime_states_carry_their_sample_time_and_a_dead_cycle_faults_the_nod
         def broken_read(t_s):
             raise RuntimeError('injected fault in the control cycle')
         hw.backend.read = broken_read
-        assert bench.spin_until(lambda: node.runner.dead)
-        assert hw.state is RobotState.FAULT and 'RuntimeError: injected' in hw.cycle_fault
+        assert bench.spin_until(lambda: hw.cycle_fault is not None)   # set by on_dead
+        assert node.runner.dead and hw.state is RobotState.FAULT
+        assert 'RuntimeError: injected' in hw.cycle_fault
         assert hw.cycles == node.runner.completed + 1       # faulted in the failing cycle
         published = node.states_published
         assert bench.spin_until(lambda: bench.diagnostics and 'control cycle dead' in
