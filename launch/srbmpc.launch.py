@@ -25,8 +25,6 @@ def _nodes(context):
     nodes = []
     for name in wired.nodes:
         parameters = dict(wired.parameters[name])
-        if name == 'hardware_interface_node':
-            parameters.pop('mode', None)     # realtime is its only robot mode
         parameters.update(extra.get(name, {}))
         nodes.append(Node(package='srbmpc_ros', executable=name, name=name,
                           parameters=[parameters], output='screen'))

@@ -67,7 +67,7 @@ class Stack:
                                          clock=self.plant.hw_time_s)
                 wired = [p for p in _as_parameters(
                     self.wiring.parameters['hardware_interface_node'])
-                    if p.name in ('robot', 'use_sim_time')]
+                    if p.name in ('robot', 'use_sim_time', 'mode')]
                 self.backend = HardwareInterfaceNode(
                     context=context, parameter_overrides=[*wired, *common, *hardware],
                     **wiring_kwargs)

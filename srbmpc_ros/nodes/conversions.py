@@ -431,9 +431,13 @@ def imu_bytes(t_ns: int, reading: ImuReading, frame_id: str = BODY_FRAME) -> byt
 
 
 def imu_from_bytes(data: bytes) -> ImuReading:
-    """Orientation must be a finite unit quaternion (a NaN or all-zero quaternion is not a
-    level robot: it is refused), rates and specific force finite."""
+    """Validated IMU reading. Raises MessageError when the orientation is not provided
+    (orientation_covariance[0] == -1, the sensor_msgs/Imu convention), not finite, or not a
+    unit quaternion within 1e-3 (a NaN or all-zero quaternion is no orientation, never a
+    level robot), or when the angular velocity or linear acceleration is not finite."""
     t_ns, values = _IMU.decode(data)
+    if values[4] == -1.0:
+        raise MessageError('IMU orientation not provided (orientation_covariance[0] = -1)')
     if not _all_finite(values):
         raise MessageError(f'IMU message is not finite: orientation {list(values[0:4])}, '
                            f'rate {list(values[13:16])}, acceleration {list(values[25:28])}')

@@ -18,7 +18,7 @@ class Topic:
 
 
 TOPICS = (
-    Topic('joint_states', 'sensor_msgs/msg/JointState', ('sim_node', 'hardware_interface'),
+    Topic('joint_states', 'sensor_msgs/msg/JointState', ('sim_node', 'hardware_interface_node'),
           'measured joint positions rad, velocities rad/s, torques N m, stamped at the '
           'encoder sample'),
     Topic('imu/data', 'sensor_msgs/msg/Imu', ('sim_node', 'IMU driver'),

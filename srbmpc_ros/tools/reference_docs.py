@@ -20,6 +20,8 @@ NODE_TABLES = {
     'gait_scheduler_node': (P.SCHEDULER, 'contact plan and footholds'),
     'mpc_node': (P.MPC, 'the MPC'),
     'leg_controller_node': (P.LEG_CONTROLLER, 'GRFs to joint commands, swing legs'),
+    'hardware_interface_node': (P.HARDWARE, 'the CAN drives (CiA 402 or MIT) as the '
+                                'executing backend on a robot'),
     'bringup': (P.BRINGUP, 'every node in one process'),
 }
 
@@ -56,7 +58,7 @@ def parameters_page() -> str:
                   '| --- | --- | --- | --- | --- | --- |']
         for param in table:
             kind = {P.DOUBLE: 'double', P.INTEGER: 'int', P.STRING: 'string', P.BOOL: 'bool',
-                    P.DOUBLES: 'double[]'}[param.type]
+                    P.DOUBLES: 'double[]', P.STRINGS: 'string[]'}[param.type]
             meaning = param.description.replace('|', '/')
             lines.append(f'| `{param.name}` | {kind} | {_value(param.default)} | '
                          f'{_range(param)} | {"yes" if param.read_only else "no"} | '

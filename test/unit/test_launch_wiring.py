@@ -65,8 +65,7 @@ def test_launch_nodes_are_the_wiring(monkeypatch, backend, mode):
         params = node.kwargs['parameters'][0]
         assert params['use_sim_time'] == wired.parameters[name]['use_sim_time']
         assert params['robot'] == 'panther'
-        if name != 'hardware_interface_node':
-            assert params['mode'] == wired.mode
+        assert params['mode'] == wired.mode
     assert wired.use_sim_time == (backend == 'sim')
 
 
