@@ -52,7 +52,7 @@ bench-hardware: install
 	$(BIN)/srbmpc_bench_hardware
 
 bench-stack: install
-	$(BIN)/srbmpc_bench_stack
+	mkdir -p $(OUT) && $(BIN)/srbmpc_bench_stack --json $(OUT)/bench_stack.json $(if $(BASELINE),--baseline $(BASELINE))
 
 lint: install
 	$(BIN)/python -m pip install --quiet ruff

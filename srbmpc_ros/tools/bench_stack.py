@@ -1,176 +1,328 @@
-"""Benchmark (not a test): real-time factor of the whole node stack in lock-step, in one
-process (bringup, EventsExecutor and SingleThreadedExecutor) and as separate processes, and
-the latency from an imu/data message to the joint_commands message of the same stamp, as
-seen by a probe node (median, p99).
+"""Benchmark (not a test): the node stack's speed and timing, issue 8 item 5.
 
-`srbmpc_bench_stack [--duration 4]` (or `python -m srbmpc_ros.tools.bench_stack`). The
-figures depend on the machine's load: compare the rows of one run, not runs of two days.
+`srbmpc_bench_stack [--json FILE] [--duration S] [--baseline PATH] [--quick] ...` (or
+`python -m srbmpc_ros.tools.bench_stack`); docs/benchmark_stack.md has the protocol. Prints
+and writes
 
-`run_processes` runs the stack as separate processes (one per node, `python -m
-srbmpc_ros.nodes.X`, as `ros2 run srbmpc_ros X`) started with their defaults; only the sim
-gets `stop_after_s`, and cmd_vel is published before the sim starts. Counters come from each
-node's diagnostics.
+    {"load_average": [..], "calibration_s": float, "results": [{"setup": "one_process" |
+     "separate_processes" | "core_only", "mode": "lockstep" | "realtime", "rtf": float,
+     "latency_median_ms": float, "latency_p99_ms": float, "deadline_miss_fraction": float,
+     "design": "working tree" | "baseline 9509d1a", ...}, ...], "targets": [..], ...}
+
+for the working tree, offline. The first row of each (design, setup, mode) is the default
+configuration; further rows say what differs in `variant`. rtf = sim seconds / wall seconds
+from the first physics step; calibration_s = CPU seconds of `s = 0; for i in
+range(10_000_000): s += i` in this process (at the start; calibration_end_s at the end).
+Realtime rows: the row at real_time_factor 1.0 (the default), then factors downwards until
+one meets the criterion (bench_report.CRITERION), then one geometric step between it and the
+failed factor above. `--baseline PATH`: a git worktree of today's design
+(`git worktree add /tmp/baseline 9509d1a`) measured back to back by its own harness
+(bench_baseline.py in a child with PYTHONPATH=PATH). Rows that failed carry `error` and null
+figures; nothing optional is run past --budget wall seconds (listed under `skipped`).
 """
 import argparse
+import atexit
 import json
+import math
 import os
+import platform
+import shutil
 import signal
 import subprocess
 import sys
+import random
+import tempfile
 import time
-from typing import Optional
+from pathlib import Path
+from typing import Callable, List, Optional
 
-import numpy as np
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from . import bench_report as report
 
-from ..nodes import conversions as cv
-from .stack_demo import Probe, Record, _record
-
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-CONTROL_NODES = ('state_estimator_node', 'gait_scheduler_node', 'mpc_node',
-                 'leg_controller_node')
+DEFAULT_FACTORS = (1.0, 0.5, 0.25, 0.1, 0.05, 0.025, 0.01)
+BASELINE_COMMIT = '9509d1a'
+FIGURES = ('rtf', 'latency_median_ms', 'latency_p99_ms', 'deadline_miss_fraction')
+#: wall seconds a run needs beyond its sim time (start-up and shut-down), for the budget
+STARTUP_S = {'one_process': 4.0, 'separate_processes': 12.0, 'core_only': 3.0,
+             'baseline': 15.0}
 
 
-def node_command(name: str, *ros_args: str) -> list:
-    """The command line of one node process."""
-    command = [sys.executable, '-m', f'srbmpc_ros.nodes.{name}']
-    return command + (['--ros-args', *ros_args] if ros_args else [])
+def run_processes(*args, **kwargs):
+    """bench_processes.run_processes (the separate-process harness of the closed-loop tests),
+    imported on use so that main() sets the BLAS threads before numpy loads."""
+    from .bench_processes import run_processes as run
+    return run(*args, **kwargs)
 
 
-class _Diagnostics(Node):
-    def __init__(self, context):
-        super().__init__('stack_diagnostics_probe', context=context)
-        self.latest = {}
-        self.create_subscription(DiagnosticArray, 'diagnostics', self._on, 50)
-
-    def _on(self, msg):
-        for status in msg.status:
-            self.latest[status.name] = {kv.key: kv.value for kv in status.values}
+def calibration_s() -> float:
+    """CPU seconds of the fixed pure-Python loop (the machine's speed right now)."""
+    t0 = time.process_time()
+    s = 0
+    for i in range(10_000_000):
+        s += i
+    return time.process_time() - t0
 
 
-def run_processes(duration_s: float, vx: float = 0.3, yaw_rate: float = 0.0,
-                  robot: Optional[str] = None, wall_limit_s: float = 900.0,
-                  env: Optional[dict] = None, latency: bool = False) -> Record:
-    """Start the five node processes, trot for duration_s sim seconds, stop them."""
-    env = dict(os.environ if env is None else env)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    robot_args = ['-p', f'robot:={robot}'] if robot else []
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    processes = []
-    try:
-        probe = Probe(context, latency)
-        diagnostics = _Diagnostics(context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(probe)
-        executor.add_node(diagnostics)
-        for name in CONTROL_NODES:
-            processes.append(subprocess.Popen(node_command(name, *robot_args), env=env,
-                                              stdout=subprocess.DEVNULL,
-                                              stderr=subprocess.PIPE))
-        deadline = time.monotonic() + 30.0
-        while probe.cmd.get_subscription_count() < 2:
-            executor.spin_once(timeout_sec=0.05)
-            _check(processes)
-            if time.monotonic() > deadline:
-                raise TimeoutError('the scheduler and MPC did not subscribe to cmd_vel')
-        for _ in range(10):
-            probe.cmd.publish(cv.twist_msg(vx, 0.0, yaw_rate))
-            executor.spin_once(timeout_sec=0.02)
-        processes.append(subprocess.Popen(
-            node_command('sim_node', '-p', f'stop_after_s:={duration_s}', *robot_args),
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
-        start = None
-        stop_ns = cv.seconds_to_ns(duration_s) - 500_000
-        deadline = time.monotonic() + wall_limit_s
-        while not probe.truth or max(probe.truth) < stop_ns:
-            executor.spin_once(timeout_sec=0.05)
-            if start is None and len(probe.truth) > 1:
-                start = time.monotonic()
-            _check(processes)
-            if time.monotonic() > deadline:
-                raise TimeoutError(f'separate-process run exceeded {wall_limit_s} s')
-        wall = time.monotonic() - (start or time.monotonic())
-        until = time.monotonic() + 3.0   # one more diagnostics round from every node
-        while time.monotonic() < until and len(diagnostics.latest) < 5:
-            executor.spin_once(timeout_sec=0.05)
-        settle = time.monotonic() + 1.2
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.05)
-        counters = {name: {k: _number(v) for k, v in values.items()}
-                    for name, values in diagnostics.latest.items()}
-        return _record(probe, wall, counters)
-    finally:
-        for process in processes:
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
-        for process in processes:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-        rclpy.shutdown(context=context)
+class Bench:
+    """Runs the rows in order of importance within a wall budget."""
 
+    def __init__(self, args) -> None:
+        self.args = args
+        self.began = time.monotonic()
+        self.rows: List[dict] = []
+        self.skipped: List[dict] = []
+        self.realtime = {}
 
-def _number(text: str):
-    try:
-        return int(text)
-    except ValueError:
+    def left_s(self) -> float:
+        return self.args.budget - (time.monotonic() - self.began)
+
+    def fits(self, what: str, estimate_s: float) -> bool:
+        if estimate_s <= self.left_s():
+            return True
+        self.skipped.append({'what': what, 'reason': f'needs ~{estimate_s:.0f} s, '
+                             f'{max(self.left_s(), 0.0):.0f} s of the budget left'})
+        print(f'  skipped {what}: over the budget', flush=True)
+        return False
+
+    def measure(self, keys: dict, run: Callable[[], dict]) -> dict:
+        """One row: keys (design, setup, mode, ...) + the run's figures, or its error."""
+        row = {'design': report.WORKING_TREE, **keys}
+        t0 = time.monotonic()
         try:
-            return float(text)
-        except ValueError:
-            return text
+            row.update(run())
+        except Exception as err:  # noqa: BLE001  (a failed run is a row that says so)
+            row.update({name: None for name in FIGURES})
+            row['error'] = f'{type(err).__name__}: {err}'[:500]
+        row['run_wall_s'] = time.monotonic() - t0
+        if row['mode'] == 'realtime':
+            row['sustained'] = report.sustained(row)
+        self.rows.append(row)
+        print('  ' + report.row_line(row), flush=True)
+        return row
+
+    def timeout(self, estimate_s: float) -> float:
+        return max(self.args.run_timeout, 3.0 * estimate_s)
+
+    # ---- the rows ------------------------------------------------------------------------
+    def core_only(self) -> None:
+        from .bench_core import run_core
+        self.measure({'setup': 'core_only', 'mode': 'lockstep'},
+                     lambda: run_core(self.args.duration))
+
+    def lockstep(self, setup: str, variant: Optional[str] = None, duration_s=None,
+                 **options) -> Optional[dict]:
+        duration = duration_s or self.args.duration
+        keys = {'setup': setup, 'mode': 'lockstep', **({'variant': variant} if variant else {})}
+        previous = report.default_row(self.rows, setup)
+        rtf = (previous or {}).get('rtf') or 0.1
+        estimate = duration / rtf + STARTUP_S[setup]
+        if variant and not self.fits(f'{setup} lockstep {variant}', estimate * 1.5):
+            return None
+        if setup == 'one_process':
+            from .bench_one_process import run_one_process
+            return self.measure(keys, lambda: run_one_process(
+                'lockstep', duration, wall_limit_s=self.timeout(estimate), **options))
+        from .bench_processes import run_separate
+        return self.measure(keys, lambda: run_separate(
+            'lockstep', duration, wall_limit_s=self.timeout(estimate)))
+
+    def _trial(self, setup: str, factor: float) -> dict:
+        a = self.args
+        duration = min(a.realtime_duration, max(a.realtime_min_duration,
+                                                factor * a.realtime_wall))
+        estimate = duration / factor + STARTUP_S[setup]
+        keys = {'setup': setup, 'mode': 'realtime', 'real_time_factor': factor}
+        if factor != 1.0:
+            keys['variant'] = f'real_time_factor {factor:g}'
+        if setup == 'one_process':
+            from .bench_one_process import run_one_process
+            return self.measure(keys, lambda: run_one_process(
+                'realtime', duration, factor, wall_limit_s=self.timeout(estimate)))
+        from .bench_processes import run_separate
+        return self.measure(keys, lambda: run_separate(
+            'realtime', duration, factor, wall_limit_s=self.timeout(estimate)))
+
+    def _trial_fits(self, setup: str, factor: float) -> bool:
+        a = self.args
+        duration = min(a.realtime_duration, max(a.realtime_min_duration,
+                                                factor * a.realtime_wall))
+        return self.fits(f'{setup} realtime at {factor:g}',
+                         duration / factor + STARTUP_S[setup])
+
+    def realtime_search(self, setup: str) -> None:
+        """1.0 first (the default), then downwards until sustained, then one refinement."""
+        tried, passed, failed_above = [], None, None
+        for factor in self.args.factors:
+            if factor != 1.0 and not self._trial_fits(setup, factor):
+                break
+            tried.append(factor)
+            if self._trial(setup, factor)['sustained']:
+                passed = factor
+                break
+            failed_above = factor
+        if (passed is not None and failed_above is not None and passed < failed_above
+                and not self.args.quick):
+            middle = float(f'{math.sqrt(passed * failed_above):.2g}')
+            if passed < middle < failed_above and self._trial_fits(setup, middle):
+                tried.append(middle)
+                if self._trial(setup, middle)['sustained']:
+                    passed = middle
+        self.realtime[setup] = {'sustained_factor': passed, 'tried': tried}
+
+    def baseline(self, path: str, label: str, setup: str) -> None:
+        keys = {'setup': setup, 'mode': 'lockstep'}
+        estimate = self.args.duration / 0.02 + STARTUP_S['baseline']
+        limit = self.timeout(estimate)
+
+        def run():
+            from .bench_processes import Children, child_env, tail
+            script = Path(__file__).resolve().with_name('bench_baseline.py')
+            children = Children()
+            with tempfile.TemporaryDirectory(prefix='srbmpc_bench_') as folder:
+                out = Path(folder) / 'row.json'
+                process = children.start(
+                    [sys.executable, str(script), 'run', '--setup', setup, '--duration',
+                     str(self.args.duration), '--wall-limit', str(limit), '--json', str(out)],
+                    child_env(pythonpath=str(Path(path).resolve())))
+                try:
+                    process.wait(timeout=limit + 60.0)
+                except subprocess.TimeoutExpired:
+                    raise TimeoutError(f'the baseline run exceeded {limit + 60.0:.0f} s')
+                finally:
+                    children.stop()
+                if process.returncode != 0 or not out.exists():
+                    raise RuntimeError(f'baseline run failed ({process.returncode}): '
+                                       f'{tail(process)}')
+                return json.loads(out.read_text())
+        row = self.measure(keys, run)
+        row['design'] = label
 
 
-def _check(processes) -> None:
-    for process in processes:
-        if process.poll() is not None:
-            error = process.stderr.read().decode(errors='replace')[-2000:]
-            raise RuntimeError(f'{" ".join(process.args)} exited with {process.returncode}: '
-                               f'{error}')
+def baseline_label(path: str) -> str:
+    """'baseline <commit>' of the worktree at path (SystemExit if it is not one)."""
+    if not (Path(path) / 'srbmpc_ros' / 'tools' / 'stack_demo.py').exists():
+        raise SystemExit(f'--baseline {path}: no srbmpc_ros/tools/stack_demo.py there; make '
+                         f'it with `git worktree add {path} {BASELINE_COMMIT}`')
+    head = subprocess.run(['git', '-C', path, 'rev-parse', 'HEAD'], capture_output=True,
+                          text=True).stdout.strip()
+    if head and not head.startswith(BASELINE_COMMIT):
+        print(f'warning: --baseline {path} is at {head[:7]}, not {BASELINE_COMMIT}',
+              file=sys.stderr)
+    return f'baseline {head[:7] or "unknown"}'
 
 
-def _row(label, record):
-    latency = record.latency_ms
-    sim_s = float(record.t_s[-1]) if len(record.t_s) else 0.0
-    row = {'setup': label, 'sim_s': sim_s, 'wall_s': record.wall_s,
-           'real_time_factor': sim_s / record.wall_s if record.wall_s else float('nan'),
-           'steps_per_s': 1000.0 * sim_s / record.wall_s if record.wall_s else float('nan'),
-           'latency_median_ms': float(np.median(latency)) if latency.size else float('nan'),
-           'latency_p99_ms': float(np.percentile(latency, 99)) if latency.size else float('nan'),
-           'timeouts': sum(int(v.get('timeouts', 0)) for v in record.counters.values())}
-    print(f"{label:<34} RTF {row['real_time_factor']:5.3f}  ({row['steps_per_s']:6.0f} "
-          f"steps/s)  IMU->command latency median {row['latency_median_ms']:6.2f} ms, "
-          f"p99 {row['latency_p99_ms']:6.2f} ms  timeouts {row['timeouts']}", flush=True)
-    return row
+def _parse(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--json', help='write the report to this file')
+    parser.add_argument('--duration', type=float, default=2.0,
+                        help='sim seconds of each lock-step run and of core_only (default 2)')
+    parser.add_argument('--realtime-duration', type=float, default=2.0,
+                        help='sim seconds of a realtime trial at most (default 2)')
+    parser.add_argument('--realtime-min-duration', type=float, default=1.0,
+                        help='sim seconds of a realtime trial at least (default 1)')
+    parser.add_argument('--realtime-wall', type=float, default=15.0,
+                        help='wall seconds a realtime trial aims at (sim s = factor x this, '
+                        'within the two bounds above; default 15)')
+    parser.add_argument('--factors', type=float, nargs='+', default=list(DEFAULT_FACTORS),
+                        help='real_time_factor values to try, 1.0 first (default %(default)s)')
+    parser.add_argument('--baseline', help=f'a git worktree of {BASELINE_COMMIT} '
+                        f'(git worktree add /tmp/baseline {BASELINE_COMMIT})')
+    parser.add_argument('--setups', nargs='+', default=['core_only', 'one_process',
+                                                        'separate_processes'],
+                        choices=['core_only', 'one_process', 'separate_processes'])
+    parser.add_argument('--no-variants', action='store_true',
+                        help='only the default rows and the realtime search')
+    parser.add_argument('--budget', type=float, default=840.0,
+                        help='wall seconds after which optional runs are skipped (default 840)')
+    parser.add_argument('--run-timeout', type=float, default=300.0,
+                        help='wall seconds per run at least (default 300)')
+    parser.add_argument('--quick', action='store_true',
+                        help='schema check: 0.3 s runs, realtime at 1.0 only, no variants')
+    parser.add_argument('--profile', type=int, metavar='N', default=0,
+                        help='only profile a one-process lock-step run: the top N functions')
+    args = parser.parse_args(argv)
+    args.factors = sorted(set(args.factors), reverse=True)
+    if args.quick:
+        args.duration, args.realtime_duration, args.realtime_min_duration = 0.3, 0.3, 0.3
+        args.factors, args.no_variants = [1.0], True
+    if not args.factors or args.factors[0] != 1.0 or not all(0 < f <= 1 for f in args.factors):
+        parser.error('--factors: values in (0, 1], 1.0 among them (the default row)')
+    return args
+
+
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)      # the runs' finally blocks stop their children
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--duration', type=float, default=4.0, help='sim seconds per setup')
-    parser.add_argument('--json', help='write the rows to this file')
-    parser.add_argument('--skip-processes', action='store_true')
-    args = parser.parse_args(argv)
-    from .stack_demo import Scenario, run_stack
-    print(f'stack benchmark: panther trot 0.3 m/s, {args.duration} sim s per setup, '
-          f'lock-step at 1 kHz physics and sensors, MPC 50 Hz', flush=True)
-    rows = [
-        _row('one process, EventsExecutor', run_stack(Scenario(duration_s=args.duration,
-                                                                latency=True))),
-        _row('one process, SingleThreadedExecutor', run_stack(Scenario(
-            duration_s=args.duration, latency=True, executor='single'))),
-    ]
-    if not args.skip_processes:
-        rows.append(_row('separate processes (EventsExecutor)',
-                         run_processes(args.duration, latency=True)))
+    args = _parse(argv)
+    # this process's own runs (before numpy and rclpy load): as every child's environment
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', OPENBLAS_NUM_THREADS='1',
+                      OMP_NUM_THREADS='1',
+                      ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 100)))
+    if not os.environ.get('ROS_LOG_DIR'):
+        logs = tempfile.mkdtemp(prefix='srbmpc_bench_logs_')
+        atexit.register(shutil.rmtree, logs, True)
+        os.environ['ROS_LOG_DIR'] = logs
+    from .bench_processes import PROFILE
+    if PROFILE.exists():
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
+    from rclpy.parameter import Parameter
+    signal.signal(signal.SIGTERM, _terminate)
+    if args.profile:
+        from .bench_one_process import profile_one_process
+        profile_one_process(args.duration, args.profile)
+        return 0
+    label = baseline_label(args.baseline) if args.baseline else None
+    load, calibration = list(os.getloadavg()), calibration_s()
+    print(f'stack benchmark: panther trot 0.3 m/s at the declared default rates; load average '
+          f'{[round(v, 2) for v in load]}, calibration {calibration:.2f} s CPU', flush=True)
+    bench = Bench(args)
+    setups = args.setups
+    if 'core_only' in setups:
+        bench.core_only()
+    for setup in ('one_process', 'separate_processes'):
+        if setup in setups:
+            bench.lockstep(setup)
+    if label:
+        for setup in ('one_process', 'separate_processes'):
+            if setup in setups:
+                bench.baseline(args.baseline, label, setup)
+    for setup in ('one_process', 'separate_processes'):
+        if setup in setups:
+            bench.realtime_search(setup)
+    if not args.no_variants and 'one_process' in setups:
+        half = args.duration / 2.0
+        bench.lockstep('one_process', 'sensors at 1 kHz (joint_state_rate_hz, imu_rate_hz '
+                       '1000)', half, common=[Parameter('joint_state_rate_hz', value=1000.0),
+                                              Parameter('imu_rate_hz', value=1000.0)])
+        bench.lockstep('one_process', 'SingleThreadedExecutor', half, executor='single')
+    out = {'load_average': load, 'calibration_s': calibration,
+           'load_average_end': list(os.getloadavg()), 'calibration_end_s': calibration_s(),
+           'results': _ordered(bench.rows), 'realtime': bench.realtime,
+           'criterion': report.CRITERION, 'skipped': bench.skipped,
+           'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
+                       'platform': platform.platform()},
+           'settings': {k: v for k, v in vars(args).items() if k not in ('json', 'profile')},
+           'wall_s': time.monotonic() - bench.began}
+    out['targets'] = report.targets(out['results'], label, bench.realtime)
+    out = report.clean(out)
+    report.print_report(out)
     if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(rows, stream, indent=1)
+            json.dump(out, stream, indent=1, allow_nan=False)
+        print(f'wrote {args.json}')
     return 0
+
+
+def _ordered(rows: List[dict]) -> List[dict]:
+    """Working tree first, then by setup and mode, keeping the run order within each (the
+    default configuration first)."""
+    designs = [report.WORKING_TREE] + sorted({r['design'] for r in rows} - {report.WORKING_TREE})
+    setups = ['one_process', 'separate_processes', 'core_only']
+    key = {id(r): (designs.index(r['design']), setups.index(r['setup']),
+                   r['mode'] != 'lockstep', i) for i, r in enumerate(rows)}
+    return sorted(rows, key=lambda r: key[id(r)])
 
 
 if __name__ == '__main__':

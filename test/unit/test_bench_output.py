@@ -1,7 +1,10 @@
-"""srbmpc_bench writes the documented JSON (a short run: figures are not asserted)."""
+"""srbmpc_bench and srbmpc_bench_stack write the documented JSON (short runs: figures are
+not asserted)."""
 import json
 import subprocess
 import sys
+
+import pytest
 
 from srbmpc_ros.core.mpc import MpcSettings
 
@@ -30,3 +33,57 @@ def test_bench_json_has_one_entry_per_configuration_with_the_default_solver_firs
         assert first['solver'] == MpcSettings().solver
     vecr = next(e for e in entries if e['formulation'] == 'vecR')
     assert vecr['qp_size'] == {'variables': 210, 'equalities': 126, 'inequalities': 168}
+
+
+SETUP_MODES = {('one_process', 'lockstep'), ('one_process', 'realtime'),
+               ('separate_processes', 'lockstep'), ('separate_processes', 'realtime'),
+               ('core_only', 'lockstep')}
+ROW_FIGURES = ('rtf', 'latency_median_ms', 'latency_p99_ms', 'deadline_miss_fraction')
+
+
+def _no_nan(name):
+    raise ValueError(f'{name} in the JSON')
+
+
+@pytest.mark.ros
+def test_bench_stack_quick_run_writes_the_documented_json(tmp_path):
+    """srbmpc_bench_stack --quick (0.3 s runs; the figures are not asserted, the schema is):
+    every (setup, mode) of issue 8 item 5, its default row first, finite figures, and the
+    target ratios computed from those rows."""
+    pytest.importorskip('rclpy')
+    pytest.importorskip('pybullet')
+    out = tmp_path / 'bench_stack.json'
+    result = subprocess.run(
+        [sys.executable, '-m', 'srbmpc_ros.tools.bench_stack', '--quick', '--json', str(out)],
+        capture_output=True, text=True, timeout=240)
+    assert result.returncode == 0, result.stderr[-3000:]
+    data = json.loads(out.read_text(), parse_constant=_no_nan)
+    assert len(data['load_average']) == 3
+    assert isinstance(data['calibration_s'], float) and data['calibration_s'] > 0.0
+    rows = data['results']
+    assert {(r['setup'], r['mode']) for r in rows} == SETUP_MODES
+    for row in rows:
+        assert row['design'] == 'working tree'
+        assert 'error' not in row, row
+        for name in ROW_FIGURES:
+            assert isinstance(row[name], float), (name, row)
+        assert row['rtf'] > 0.0 and row['latency_median_ms'] >= 0.0
+        assert row['latency_p99_ms'] >= row['latency_median_ms']
+        assert 0.0 <= row['deadline_miss_fraction'] <= 1.0
+        if row['mode'] == 'lockstep':
+            assert row['deadline_miss_fraction'] == 0.0, row   # lock-step answers every sample
+        else:
+            assert isinstance(row['sustained'], bool)
+    for setup, mode in SETUP_MODES:
+        first = next(r for r in rows if (r['setup'], r['mode']) == (setup, mode))
+        assert 'variant' not in first, first
+        if mode == 'realtime':
+            assert first['real_time_factor'] == 1.0
+            assert setup in data['realtime']
+    ratio = next(t for t in data['targets'] if t['target'] ==
+                 'one_process lockstep rtf / core_only rtf')
+    one = next(r for r in rows if r['setup'] == 'one_process')
+    core = next(r for r in rows if r['setup'] == 'core_only')
+    assert ratio['value'] == pytest.approx(one['rtf'] / core['rtf'])
+    assert ratio['met'] == (ratio['value'] >= 0.5)
+    assert 'one_process lockstep rtf / core_only rtf' in result.stdout

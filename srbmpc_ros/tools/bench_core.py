@@ -1,0 +1,159 @@
+"""The `core_only` row of srbmpc_bench_stack: the stack's core computations and PyBullet in
+a plain Python loop, no ROS (the floor of the node stack's cost).
+
+What runs, in the lock-step order of the node stack and at the rates the nodes declare as
+their defaults (nodes/parameters.py; nothing here repeats a rate): PyBullet stepped at
+physics_dt_s with the joint command law (PyBulletWorld.step), the IMU read at imu_rate_hz and
+the encoders at joint_state_rate_hz, the ground truth and foot forces read at
+ground_truth_rate_hz (the sim node publishes them), and per joint-state sample at t:
+core.sensor_fusion (estimator with the plan stamped before t) -> the gait scheduler's plan
+and footholds when due (nodes/contact_plan.sample_gait, core/foothold_plan.plan_footholds)
+-> core.locomotion.GaitMpc when an MPC step is due -> core.leg_controller.LegController ->
+the command applied until the next sample. Latency = wall time from the sensor read to the
+command (the answer time; lock-step, so no deadline is ever missed).
+"""
+import time
+from typing import Dict, Sequence
+
+import numpy as np
+
+from ..core.foothold_plan import plan_footholds
+from ..core.footholds import Ground
+from ..core.gait import load_gait
+from ..core.leg_controller import LegController, LegControllerGains, LegInputs
+from ..core.leg_kinematics import LegKinematics, joint_names, joint_table
+from ..core.locomotion import GaitMpc
+from ..core.mpc import MpcSettings
+from ..core.reference import Command
+from ..core.robot import load_robot
+from ..core.sensor_fusion import FusionSettings, SensorFusion
+from ..core.srb_dynamics import RigidBodyState
+from ..core.state_estimator import StateEstimator
+from ..core.weights import load_weights
+from ..nodes import parameters
+from ..nodes.contact_plan import sample_gait
+from ..sim.pybullet_world import ImuNoise, PyBulletWorld
+
+NS_PER_S = 1_000_000_000
+
+
+def defaults(table: Sequence[parameters.Param]) -> Dict[str, object]:
+    """{name: declared default} of a node's parameter table."""
+    return {param.name: param.default for param in table}
+
+
+def _steps(physics_dt_s: float, rate_hz: float) -> int:
+    return max(1, int(round(1.0 / (rate_hz * physics_dt_s))))
+
+
+def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
+    """Trot at vx for duration_s sim seconds; the row's figures (rtf, latency, distance)."""
+    sim, est = defaults(parameters.SIM), defaults(parameters.ESTIMATOR)
+    sch, mpc_p = defaults(parameters.SCHEDULER), defaults(parameters.MPC)
+    leg_p = defaults(parameters.LEG_CONTROLLER)
+    robot = load_robot(robot_name or sim['robot'])
+    dt = float(sim['physics_dt_s'])
+    noise = ImuNoise(float(np.deg2rad(sim['imu_orientation_noise_deg'])),
+                     sim['imu_gyro_noise_radps'], sim['imu_accel_noise_mps2'],
+                     tuple(np.deg2rad(sim['imu_orientation_bias_deg'])),
+                     tuple(sim['imu_gyro_bias_radps']), tuple(sim['imu_accel_bias_mps2']))
+    world = PyBulletWorld(robot, dt_s=dt, slope_rad=sim['slope_rad'],
+                          friction=sim['friction'], seed=sim['seed'], imu_noise=noise)
+    try:
+        if list(world.joints.names) != joint_names():
+            raise RuntimeError('core_only assumes the world joints in the project joint order')
+        js_steps = _steps(dt, sim['joint_state_rate_hz'])
+        imu_steps = _steps(dt, sim['imu_rate_hz'])
+        truth_steps = _steps(dt, sim['ground_truth_rate_hz'])
+        fusion = SensorFusion(StateEstimator.from_robot(robot), FusionSettings(
+            imu_period_s=1.0 / est['imu_rate_hz'], imu_timeout_s=est['imu_timeout_s']))
+        gait = load_gait(sch['gait'])
+        ground = Ground(sch['slope_rad'])
+        plan_step_ns = int(round(sch['plan_step_s'] * NS_PER_S))
+        points = max(2, int(round(sch['plan_horizon_s'] / sch['plan_step_s'])))
+        settings = MpcSettings(horizon=mpc_p['horizon'], dt_s=mpc_p['dt_s'],
+                               formulation=mpc_p['formulation'], solver=mpc_p['solver'],
+                               mu=mpc_p['mu'], fz_max_factor=mpc_p['fz_max_factor'])
+        mpc = GaitMpc(robot, gait, load_weights(mpc_p['weights']), settings,
+                      Ground(mu=mpc_p['mu']))
+        mpc_step_ns = int(round(mpc_p['dt_s'] * NS_PER_S))
+        kinematics = LegKinematics.from_robot(robot)
+        foot_radius = float(robot.description.get('foot_radius_m', 0.0))
+        controller = LegController(kinematics, LegControllerGains.from_robot(robot),
+                                   foot_radius, joint_table(robot).torque_limit_nm)
+        swing_height = leg_p['swing_height_m'] or gait.swing_height_m
+        height = mpc_p['height_m'] or robot.nominal_height_m
+        command = Command(vx=vx, height_m=height)
+        plan, footholds, grf, grf_t = None, None, None, None
+        plan_due, mpc_due, mpc_reset = 0, 0, False
+        latencies = []
+        n_steps = int(round(duration_s / dt))
+        p0 = world.ground_truth().p_world
+        start, start_cpu = time.monotonic(), time.process_time()
+        step = 0
+        while True:
+            t_ns = int(round(step * dt * NS_PER_S))
+            wall0 = time.monotonic()
+            fusion.add_imu(world.imu())
+            js = world.joint_state()
+            # the estimator: contact from the plan stamped before t (all feet without one)
+            contact = np.ones(4, dtype=bool)
+            if plan is not None and plan.t_ns < t_ns < plan.t_ns + plan.horizon_ns:
+                contact = plan.at(t_ns).contact
+            estimate = fusion.add_joints(t_ns / NS_PER_S, js.q_rad, js.qd_radps, contact)
+            if estimate is None:
+                raise RuntimeError(f'core_only: no estimate at t = {t_ns} ns')
+            if t_ns >= plan_due:
+                plan = sample_gait(gait, t_ns, plan_step_ns, points)
+                footholds = plan_footholds(robot, gait, ground, t_ns / NS_PER_S,
+                                           estimate.p_world, estimate.v_world,
+                                           estimate.R_world_body, command)
+                plan_due = t_ns + plan_step_ns
+            if t_ns >= mpc_due:
+                state = RigidBodyState(estimate.p_world, estimate.v_world,
+                                       estimate.R_world_body, estimate.w_body)
+                if not mpc_reset:
+                    mpc.reset(t_ns / NS_PER_S, state)
+                    mpc_reset = True
+                feet = estimate.p_world + kinematics.foot_positions(js.q_rad) @ \
+                    estimate.R_world_body.T - [0.0, 0.0, foot_radius]
+                out = mpc.update(t_ns / NS_PER_S, state, feet, command)
+                predicted = out.mpc.predicted_forces
+                if predicted is not None and np.all(np.isfinite(predicted)):
+                    grf = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
+                    grf[0] = out.mpc.forces_world
+                else:
+                    grf = np.repeat(out.mpc.forces_world[None], settings.horizon, axis=0)
+                grf_t = t_ns
+                mpc_due = t_ns + mpc_step_ns
+            now = plan.at(t_ns)
+            k = min((t_ns - grf_t) // mpc_step_ns, grf.shape[0] - 1)
+            joint_command = controller.update(t_ns / NS_PER_S, LegInputs(
+                js.q_rad, js.qd_radps, estimate.p_world, estimate.v_world,
+                estimate.R_world_body, estimate.w_body, now.contact, now.swing_progress,
+                now.swing_duration_s, footholds, np.where(now.contact[:, None], grf[k], 0.0),
+                swing_height)).command
+            latencies.append(time.monotonic() - wall0)
+            if step >= n_steps:
+                break
+            for _ in range(js_steps):
+                world.step(joint_command)
+                step += 1
+                if step % imu_steps == 0 and step % js_steps:
+                    fusion.add_imu(world.imu())
+                if step % truth_steps == 0:
+                    world.ground_truth()
+                    world.foot_contacts()
+        wall = time.monotonic() - start
+        cpu = time.process_time() - start_cpu
+        truth = world.ground_truth()
+        latency_ms = np.array(latencies) * 1e3
+        return {'sim_s': n_steps * dt, 'wall_s': wall, 'rtf': n_steps * dt / wall,
+                'latency_median_ms': float(np.median(latency_ms)),
+                'latency_p99_ms': float(np.percentile(latency_ms, 99)),
+                'deadline_miss_fraction': 0.0, 'samples': len(latencies), 'cpu_s': cpu,
+                'distance_m': float(truth.p_world[0] - p0[0]),
+                'final_height_m': float(truth.p_world[2]),
+                'fell': bool(truth.p_world[2] < 0.6 * robot.nominal_height_m)}
+    finally:
+        world.close()

@@ -1,0 +1,256 @@
+"""The `separate_processes` rows of srbmpc_bench_stack, and the environment and process
+hygiene every child of the benchmark gets.
+
+One process per node, `python -m srbmpc_ros.nodes.<node>` (what `ros2 run srbmpc_ros <node>`
+starts), with their defaults: lock-step passes nothing but the sim's stop_after_s; realtime
+passes `mode:=realtime` to every node and the sim's real_time_factor. The control nodes and
+the sim start together, the sim paused at t = 0 (stop_after_s); once every node is up and
+matched, cmd_vel goes out and the pause moves to the run's end (the sim's parameter
+service). rtf from the ground truth's stamps and arrival times here (the first
+physics step on); latency and deadline misses from the sim's own loop summary in its
+diagnostics. `run_processes` (a stack_demo Record) is the closed-loop tests' harness.
+"""
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import List, Optional, Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..nodes import conversions as cv
+from ..nodes.node_base import make_executor
+from ..nodes.wiring import CONTROL_NODES
+from .stack_demo import Probe, Record, _record
+
+PROFILE = Path(__file__).resolve().parents[2] / 'config' / 'ros' / 'fastdds_fast_discovery.xml'
+PAUSE_AT_START_S = 1e-6
+
+
+def child_env(pythonpath: Optional[str] = None, base: Optional[dict] = None) -> dict:
+    """The environment of a benchmark child: localhost discovery, a fresh random domain, the
+    fast-discovery Fast DDS profile, single-threaded BLAS, logs in a temporary folder."""
+    env = dict(os.environ if base is None else base)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 100)),
+               OPENBLAS_NUM_THREADS='1', OMP_NUM_THREADS='1',
+               ROS_LOG_DIR=env.get('ROS_LOG_DIR') or tempfile.mkdtemp(prefix='srbmpc_bench_'))
+    if PROFILE.exists():
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(PROFILE)
+    if pythonpath is not None:
+        env['PYTHONPATH'] = pythonpath
+    return env
+
+
+class Children:
+    """Child processes in their own sessions; stop() always ends them (SIGINT, then SIGKILL
+    to the whole process group after a grace period). stderr goes to temporary files."""
+
+    def __init__(self) -> None:
+        self.processes: List[subprocess.Popen] = []
+
+    def start(self, command: Sequence[str], env: dict) -> subprocess.Popen:
+        log = tempfile.TemporaryFile()
+        process = subprocess.Popen(list(command), env=env, stdout=subprocess.DEVNULL,
+                                   stderr=log, start_new_session=True)
+        process.log = log
+        self.processes.append(process)
+        return process
+
+    def check(self) -> None:
+        for process in self.processes:
+            if process.poll() is not None:
+                raise RuntimeError(f'{" ".join(process.args)} exited with '
+                                   f'{process.returncode}: {tail(process)}')
+
+    def stop(self, grace_s: float = 10.0) -> None:
+        for process in self.processes:
+            if process.poll() is None:
+                _signal_group(process, signal.SIGINT)
+        deadline = time.monotonic() + grace_s
+        for process in self.processes:
+            try:
+                process.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+            _signal_group(process, signal.SIGKILL)   # stragglers, and their children
+            process.wait()
+            process.log.close()
+        self.processes = []
+
+
+def _signal_group(process: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(process.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def tail(process: subprocess.Popen, chars: int = 2000) -> str:
+    process.log.seek(0)
+    return process.log.read().decode(errors='replace')[-chars:]
+
+
+def node_command(name: str, *ros_args: str) -> list:
+    """The command line of one node process."""
+    command = [sys.executable, '-m', f'srbmpc_ros.nodes.{name}']
+    return command + (['--ros-args', *ros_args] if ros_args else [])
+
+
+class _TimedProbe(Probe):
+    """stack_demo's probe, also keeping the arrival time of every ground-truth message."""
+
+    def __init__(self, context, latency: bool = False) -> None:
+        self.truth_wall = {}
+        super().__init__(context, latency)
+
+    def _on_truth(self, msg):
+        self.truth_wall.setdefault(cv.stamp_ns(msg.header.stamp), time.monotonic())
+        super()._on_truth(msg)
+
+
+class _Diagnostics(Node):
+    def __init__(self, context):
+        super().__init__('stack_diagnostics_probe', context=context)
+        self.latest = {}
+        self.create_subscription(DiagnosticArray, 'diagnostics', self._on, 50)
+
+    def _on(self, msg):
+        for status in msg.status:
+            self.latest[status.name] = {kv.key: kv.value for kv in status.values}
+
+
+def number(text: str):
+    """A diagnostics value as int or float when it is one."""
+    try:
+        return int(text)
+    except ValueError:
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+
+def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float,
+         robot: Optional[str], wall_limit_s: float, env: Optional[dict], latency: bool):
+    """(probe, diagnostics counters, rtf, wall s, sim s) of one separate-process trot."""
+    began = time.monotonic()
+    env = child_env(base=env)
+    domain = int(env['ROS_DOMAIN_ID'])
+    common = ['-p', f'robot:={robot}'] if robot else []
+    if mode == 'realtime':
+        common += ['-p', 'mode:=realtime']
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    children = Children()
+    executor = None
+    try:
+        probe = _TimedProbe(context, latency)
+        diagnostics = _Diagnostics(context)
+        executor = make_executor('events', context)
+        executor.add_node(probe)
+        executor.add_node(diagnostics)
+
+        def spin_until(condition, what, budget_s=30.0):
+            deadline = min(time.monotonic() + budget_s, began + wall_limit_s)
+            while not condition():
+                executor.spin_once(timeout_sec=0.05)
+                children.check()
+                if time.monotonic() > deadline:
+                    raise TimeoutError(what)
+
+        sim_args = list(common) + ['-p', f'stop_after_s:={PAUSE_AT_START_S:.9f}']
+        if mode == 'realtime':
+            sim_args += ['-p', f'real_time_factor:={float(factor)!r}']
+        for name in CONTROL_NODES:
+            children.start(node_command(name, *common), env)
+        children.start(node_command('sim_node', *sim_args), env)
+
+        def matched():
+            return (probe.cmd.get_subscription_count() >= 2
+                    and probe.count_publishers('joint_commands') >= 1
+                    and probe.count_subscribers('joint_commands') >= 1
+                    and probe.count_publishers('joint_states') >= 1
+                    and probe.count_subscribers('joint_states') >= 3
+                    and probe.count_publishers('contact_plan') >= 1
+                    and probe.count_publishers('grf') >= 1
+                    and probe.count_publishers('state_estimate') >= 1)
+        spin_until(matched, 'the nodes did not come up and match')
+        settle = time.monotonic() + 0.5           # the nodes match each other too
+        spin_until(lambda: time.monotonic() > settle, 'settle')
+        for _ in range(10):
+            probe.cmd.publish(cv.twist_msg(vx, 0.0, yaw_rate))
+            executor.spin_once(timeout_sec=0.02)
+        _release(probe, executor, duration_s, spin_until)
+        stop_ns = cv.seconds_to_ns(duration_s) - 5_000_000
+        spin_until(lambda: probe.truth and max(probe.truth) >= stop_ns,
+                   f'the sim did not reach {duration_s} s within {wall_limit_s:g} s of wall '
+                   'time', budget_s=wall_limit_s)
+        stamps = sorted(s for s in probe.truth_wall if s > 0)
+        first, last = stamps[0], stamps[-1]
+        wall = probe.truth_wall[last] - probe.truth_wall[first]
+        sim_s = (last - first) / cv.NS_PER_S
+        # the sim's loop summary after its end, and one diagnostics round from every node
+        diagnostics.latest.clear()
+        spin_until(lambda: len(diagnostics.latest) >= 5 and number(
+            diagnostics.latest.get('sim_node', {}).get('t_s', '-1')) >= duration_s - 0.01,
+            'no diagnostics from every node after the run', budget_s=5.0)
+        counters = {name: {k: number(v) for k, v in values.items()}
+                    for name, values in diagnostics.latest.items()}
+        return probe, counters, sim_s / wall, wall, sim_s
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        children.stop()
+        rclpy.shutdown(context=context)
+
+
+def _release(probe: Node, executor, duration_s: float, spin_until) -> None:
+    """Move the sim's pause point from t = 0 to the run's end (its parameter service)."""
+    client = probe.create_client(SetParameters, '/sim_node/set_parameters')
+    spin_until(client.service_is_ready, 'the sim parameter service did not come up')
+    request = SetParameters.Request()
+    request.parameters = [Parameter('stop_after_s', value=float(duration_s)).to_parameter_msg()]
+    future = client.call_async(request)
+    spin_until(future.done, 'the sim did not answer set_parameters', budget_s=10.0)
+    if not future.result().results[0].successful:
+        raise RuntimeError(f'sim_node refused stop_after_s: {future.result().results[0].reason}')
+
+
+def run_separate(mode: str = 'lockstep', duration_s: float = 3.0, factor: float = 1.0,
+                 vx: float = 0.3, robot: Optional[str] = None,
+                 wall_limit_s: float = 600.0) -> dict:
+    """One separate-process trot; the row's figures."""
+    from ..core.robot import load_robot
+    probe, counters, rtf, wall, sim_s = _run(mode, duration_s, factor, vx, 0.0, robot,
+                                             wall_limit_s, None, False)
+    from .stack_demo import summary
+    s = summary(_record(probe, wall, counters), load_robot(robot or 'panther').nominal_height_m)
+    sim = counters['sim_node']
+    return {'sim_s': sim_s, 'wall_s': wall, 'rtf': rtf,
+            'latency_median_ms': sim.get('latency_median_ms'),
+            'latency_p99_ms': sim.get('latency_p99_ms'),
+            'deadline_miss_fraction': sim.get('deadline_miss_fraction'),
+            'samples': sim.get('samples'), 'distance_m': s['distance_m'],
+            'mean_vx_mps': s['mean_vx_mps'], 'fell': s['fell'], 'timeouts': s['timeouts'],
+            'damping': s['damping'], 'safe_stance': s['safe_stance'],
+            'overruns': sim.get('overruns', 0), 'command_timeouts': sim.get('command_timeouts', 0)}
+
+
+def run_processes(duration_s: float, vx: float = 0.3, yaw_rate: float = 0.0,
+                  robot: Optional[str] = None, wall_limit_s: float = 900.0,
+                  env: Optional[dict] = None, latency: bool = False,
+                  mode: str = 'lockstep', factor: float = 1.0) -> Record:
+    """Start the five node processes, trot for duration_s sim seconds, stop them; the
+    stack_demo Record (counters from each node's diagnostics)."""
+    probe, counters, _, wall, _ = _run(mode, duration_s, factor, vx, yaw_rate, robot,
+                                       wall_limit_s, env, latency)
+    return _record(probe, wall, counters)
