@@ -42,18 +42,28 @@ SIMS = []
 
 
 def instrument() -> None:
-    """Patch the baseline's SimNode: latency / deadline bookkeeping as sim_node.loop."""
+    """Patch the baseline's SimNode: latency / deadline bookkeeping as sim_node.loop, and
+    the process's CPU time at its first and its last physics step."""
     from srbmpc_ros.nodes import conversions as cv
     from srbmpc_ros.nodes import sim_node
     LoopStats = _loop_stats_class()
     cls = sim_node.SimNode
-    init, publish, on_command, values = (cls.__init__, cls.publish_sensors, cls.on_command,
-                                         cls.diagnostic_values)
+    init, publish, on_command, values, step = (cls.__init__, cls.publish_sensors,
+                                               cls.on_command, cls.diagnostic_values,
+                                               cls._step_and_publish)
 
     def __init__(self, **kwargs):
         self.loop = LoopStats()
+        self.steps_cpu = []            # CPU s of this process at the first and the last step
         init(self, **kwargs)
         SIMS.append(self)
+
+    def step_and_publish(self, command):
+        now = time.process_time()
+        if not self.steps_cpu:
+            self.steps_cpu = [now, now]
+        self.steps_cpu[1] = now
+        step(self, command)
 
     def publish_sensors(self, resend=False):
         publish(self, resend)
@@ -71,6 +81,7 @@ def instrument() -> None:
         return out
 
     cls.__init__, cls.publish_sensors, cls.on_command = __init__, publish_sensors, command
+    cls._step_and_publish = step_and_publish
     cls.diagnostic_values = diagnostic_values
 
 
@@ -90,7 +101,8 @@ def _figures(record, loop: dict) -> dict:
             'latency_median_ms': loop.get('latency_median_ms'),
             'latency_p99_ms': loop.get('latency_p99_ms'),
             'deadline_miss_fraction': loop.get('deadline_miss_fraction'),
-            'samples': loop.get('samples'), 'distance_m': s['distance_m'],
+            'samples': loop.get('samples'), 'cpu_s': loop.get('cpu_s'),
+            'distance_m': s['distance_m'],
             'mean_vx_mps': s['mean_vx_mps'], 'fell': s['fell'], 'timeouts': s['timeouts']}
 
 
@@ -100,7 +112,10 @@ def run(setup: str, duration_s: float, wall_limit_s: float) -> dict:
     if setup == 'one_process':
         from srbmpc_ros.tools.stack_demo import Scenario, run_stack
         record = run_stack(Scenario(duration_s=duration_s), wall_limit_s=wall_limit_s)
-        loop = SIMS[-1].loop.summary()
+        sim = SIMS[-1]
+        loop = sim.loop.summary()
+        # this process's CPU from the first to the last step (the whole stack runs here)
+        loop['cpu_s'] = sim.steps_cpu[-1] - sim.steps_cpu[0] if sim.steps_cpu else None
     else:
         from srbmpc_ros.tools import bench_stack
         original = bench_stack.node_command

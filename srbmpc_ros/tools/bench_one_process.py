@@ -5,9 +5,10 @@ lockstep: every node and the probe in one executor spun here (bringup's lock-ste
 realtime: bringup's one-executor-thread-per-node layout (Stack.executor_groups() +
 ExecutorThread), the probe in a thread of its own, the sim paced by the wall clock at
 `real_time_factor`. Both: the sim starts paused at t = 0 (stop_after_s), cmd_vel is
-delivered to the scheduler and the MPC, then the pause moves to the run's end. The probe is
-stack_demo's (ground truth and estimates), as in the baseline's harness. Latency and deadline
-misses are the sim node's own (sim_node.loop, nodes/loop_stats.LoopStats).
+delivered to the scheduler and the MPC, then the pause moves to the run's end. The probe:
+lock-step, stack_demo's (ground truth and estimates), as in the baseline's harness; realtime,
+the ground truth only (bench_processes.TruthProbe). Latency and deadline misses are the sim
+node's own (sim_node.loop, nodes/loop_stats.LoopStats).
 """
 import sys
 import time
@@ -20,7 +21,8 @@ from ..core.robot import load_robot
 from ..nodes import conversions as cv
 from ..nodes.bringup import ExecutorThread, Stack
 from ..nodes.node_base import make_executor
-from .stack_demo import Probe, _record, summary
+from .bench_processes import TimedProbe, TruthProbe
+from .stack_demo import summary
 
 #: stop_after_s while waiting at t = 0 (paused there for any physics step >= 2 ns)
 PAUSE_AT_START_S = 1e-6
@@ -55,7 +57,7 @@ def run_one_process(mode: str = 'lockstep', duration_s: float = 3.0, factor: flo
         stack = Stack('sim', robot, context=context, mode=mode, common=list(common),
                       overrides={'sim_node': sim_overrides})
         sim = stack.backend
-        probe = Probe(context)
+        probe = (TruthProbe if stack.realtime else TimedProbe)(context)
         if stack.realtime:
             threads = [ExecutorThread(group, executor, context).start()
                        for group in stack.executor_groups()]
@@ -106,7 +108,7 @@ def run_one_process(mode: str = 'lockstep', duration_s: float = 3.0, factor: flo
                 spinner.spin_once(timeout_sec=0.005)
         loop = sim.loop.summary()
         counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
-        s = summary(_record(probe, wall, counters), load_robot(robot).nominal_height_m)
+        s = summary(probe.record(wall, counters), load_robot(robot).nominal_height_m)
         return {'sim_s': sim_s, 'wall_s': wall, 'rtf': sim_s / wall,
                 'latency_median_ms': loop['latency_median_ms'],
                 'latency_p99_ms': loop['latency_p99_ms'],

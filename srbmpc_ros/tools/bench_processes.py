@@ -20,14 +20,17 @@ import time
 from pathlib import Path
 from typing import List, Optional, Sequence
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..nodes import conversions as cv
-from ..nodes.node_base import make_executor
+from ..nodes.node_base import RELIABLE, make_executor
 from ..nodes.wiring import CONTROL_NODES
 from .stack_demo import Probe, Record, _record
 
@@ -71,6 +74,18 @@ class Children:
                 raise RuntimeError(f'{" ".join(process.args)} exited with '
                                    f'{process.returncode}: {tail(process)}')
 
+    def cpu_s(self) -> float:
+        """CPU seconds (user + system) the running children have used so far (/proc)."""
+        total = 0
+        for process in self.processes:
+            try:
+                with open(f'/proc/{process.pid}/stat', encoding='ascii') as stream:
+                    fields = stream.read().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            total += int(fields[11]) + int(fields[12])
+        return total / os.sysconf('SC_CLK_TCK')
+
     def stop(self, grace_s: float = 10.0) -> None:
         for process in self.processes:
             if process.poll() is None:
@@ -83,6 +98,7 @@ class Children:
                 pass
             _signal_group(process, signal.SIGKILL)   # stragglers, and their children
             process.wait()
+            process.log_tail = tail(process)
             process.log.close()
         self.processes = []
 
@@ -95,6 +111,9 @@ def _signal_group(process: subprocess.Popen, sig: int) -> None:
 
 
 def tail(process: subprocess.Popen, chars: int = 2000) -> str:
+    """The end of a child's stderr (kept when it is stopped)."""
+    if process.log.closed:
+        return process.log_tail[-chars:]
     process.log.seek(0)
     return process.log.read().decode(errors='replace')[-chars:]
 
@@ -105,8 +124,9 @@ def node_command(name: str, *ros_args: str) -> list:
     return command + (['--ros-args', *ros_args] if ros_args else [])
 
 
-class _TimedProbe(Probe):
-    """stack_demo's probe, also keeping the arrival time of every ground-truth message."""
+class TimedProbe(Probe):
+    """stack_demo's probe (ground truth and estimates; the lock-step harness, as the
+    baseline's), also keeping the arrival time of every ground-truth message."""
 
     def __init__(self, context, latency: bool = False) -> None:
         self.truth_wall = {}
@@ -115,6 +135,38 @@ class _TimedProbe(Probe):
     def _on_truth(self, msg):
         self.truth_wall.setdefault(cv.stamp_ns(msg.header.stamp), time.monotonic())
         super()._on_truth(msg)
+
+    def record(self, wall_s: float, counters: dict) -> Record:
+        return _record(self, wall_s, counters)
+
+
+class TruthProbe(Node):
+    """The realtime harness's probe: publishes cmd_vel, takes nothing but the ground truth
+    (100 Hz, serialized, decoded after the run), so it takes as little as possible from the
+    stack it times. truth: {stamp ns: bytes}; truth_wall: {stamp ns: arrival (monotonic s)}."""
+
+    def __init__(self, context, latency: bool = False) -> None:
+        super().__init__('stack_probe', context=context)
+        self.truth, self.truth_wall = {}, {}
+        self.cmd = self.create_publisher(Twist, 'cmd_vel', RELIABLE)
+        self.create_subscription(Odometry, 'ground_truth/odom', self._on_truth, RELIABLE,
+                                 raw=True)
+
+    def _on_truth(self, data: bytes) -> None:
+        stamp = cv.stamp_of(data)
+        self.truth_wall.setdefault(stamp, time.monotonic())
+        self.truth[stamp] = data
+
+    def record(self, wall_s: float, counters: dict) -> Record:
+        """A stack_demo Record of the ground truth (no estimates: NaN)."""
+        from .stack_demo import rpy_of
+        stamps = sorted(self.truth)
+        states = [cv.odometry_from_bytes(self.truth[s]) for s in stamps]
+        nan = np.full((len(stamps), 3), np.nan)
+        return Record(t_s=np.array(stamps) / 1e9, p=np.array([s.p_world for s in states]),
+                      v_world=np.array([s.v_world for s in states]),
+                      rpy=np.array([rpy_of(s.R_world_body) for s in states]), est_p=nan,
+                      est_v=nan.copy(), wall_s=wall_s, counters=counters)
 
 
 class _Diagnostics(Node):
@@ -140,8 +192,10 @@ def number(text: str):
 
 
 def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float,
-         robot: Optional[str], wall_limit_s: float, env: Optional[dict], latency: bool):
-    """(probe, diagnostics counters, rtf, wall s, sim s) of one separate-process trot."""
+         robot: Optional[str], wall_limit_s: float, env: Optional[dict], latency: bool,
+         full_probe: bool = False):
+    """(probe, diagnostics counters, figures) of one separate-process trot; figures: rtf,
+    wall_s, sim_s from the ground truth, cpu_s of the node processes over that time."""
     began = time.monotonic()
     env = child_env(base=env)
     domain = int(env['ROS_DOMAIN_ID'])
@@ -153,7 +207,8 @@ def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float
     children = Children()
     executor = None
     try:
-        probe = _TimedProbe(context, latency)
+        probe = (TruthProbe if mode == 'realtime' and not full_probe else TimedProbe)(
+            context, latency)
         diagnostics = _Diagnostics(context)
         executor = make_executor('events', context)
         executor.add_node(probe)
@@ -190,10 +245,13 @@ def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float
             probe.cmd.publish(cv.twist_msg(vx, 0.0, yaw_rate))
             executor.spin_once(timeout_sec=0.02)
         _release(probe, executor, duration_s, spin_until)
+        spin_until(lambda: probe.truth and max(probe.truth) > 0, 'the sim did not step')
+        cpu0 = children.cpu_s()
         stop_ns = cv.seconds_to_ns(duration_s) - 5_000_000
-        spin_until(lambda: probe.truth and max(probe.truth) >= stop_ns,
+        spin_until(lambda: max(probe.truth) >= stop_ns,
                    f'the sim did not reach {duration_s} s within {wall_limit_s:g} s of wall '
                    'time', budget_s=wall_limit_s)
+        cpu = children.cpu_s() - cpu0
         stamps = sorted(s for s in probe.truth_wall if s > 0)
         first, last = stamps[0], stamps[-1]
         wall = probe.truth_wall[last] - probe.truth_wall[first]
@@ -205,7 +263,8 @@ def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float
             'no diagnostics from every node after the run', budget_s=5.0)
         counters = {name: {k: number(v) for k, v in values.items()}
                     for name, values in diagnostics.latest.items()}
-        return probe, counters, sim_s / wall, wall, sim_s
+        return probe, counters, {'rtf': sim_s / wall, 'wall_s': wall, 'sim_s': sim_s,
+                                 'cpu_s': cpu}
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
@@ -230,13 +289,13 @@ def run_separate(mode: str = 'lockstep', duration_s: float = 3.0, factor: float 
                  wall_limit_s: float = 600.0) -> dict:
     """One separate-process trot; the row's figures."""
     from ..core.robot import load_robot
-    probe, counters, rtf, wall, sim_s = _run(mode, duration_s, factor, vx, 0.0, robot,
-                                             wall_limit_s, None, False)
+    probe, counters, figures = _run(mode, duration_s, factor, vx, 0.0, robot, wall_limit_s,
+                                    None, False)
     from .stack_demo import summary
-    s = summary(_record(probe, wall, counters), load_robot(robot or 'panther').nominal_height_m)
+    s = summary(probe.record(figures['wall_s'], counters),
+                load_robot(robot or 'panther').nominal_height_m)
     sim = counters['sim_node']
-    return {'sim_s': sim_s, 'wall_s': wall, 'rtf': rtf,
-            'latency_median_ms': sim.get('latency_median_ms'),
+    return {**figures, 'latency_median_ms': sim.get('latency_median_ms'),
             'latency_p99_ms': sim.get('latency_p99_ms'),
             'deadline_miss_fraction': sim.get('deadline_miss_fraction'),
             'samples': sim.get('samples'), 'distance_m': s['distance_m'],
@@ -251,6 +310,6 @@ def run_processes(duration_s: float, vx: float = 0.3, yaw_rate: float = 0.0,
                   mode: str = 'lockstep', factor: float = 1.0) -> Record:
     """Start the five node processes, trot for duration_s sim seconds, stop them; the
     stack_demo Record (counters from each node's diagnostics)."""
-    probe, counters, _, wall, _ = _run(mode, duration_s, factor, vx, yaw_rate, robot,
-                                       wall_limit_s, env, latency)
-    return _record(probe, wall, counters)
+    probe, counters, figures = _run(mode, duration_s, factor, vx, yaw_rate, robot,
+                                    wall_limit_s, env, latency, full_probe=True)
+    return probe.record(figures['wall_s'], counters)

@@ -56,7 +56,7 @@ def _rtf(row: Optional[dict]) -> Optional[float]:
 
 def _ratio_target(name: str, numerator, denominator, required: float) -> dict:
     a, b = _rtf(numerator), _rtf(denominator)
-    target = {'target': name, 'required': f'>= {required:g}'}
+    target = {'target': name, 'required': f'required >= {required:g}'}
     if a is None or b is None or b <= 0.0:
         missing = 'baseline (--baseline PATH)' if denominator is None else 'a row failed'
         return {**target, 'value': None, 'met': None, 'note': f'not measured: {missing}'}
@@ -67,21 +67,36 @@ def _ratio_target(name: str, numerator, denominator, required: float) -> dict:
     return {**target, 'value': ratio, 'met': met, 'note': note}
 
 
+def _cpu_ratio(name: str, numerator, denominator) -> Optional[dict]:
+    """Information beside a target: the same ratio in sim seconds per CPU second (what the
+    ratio would be had both runs had the same share of the shared machine's CPUs)."""
+    values = [None if r is None else r.get('sim_s_per_cpu_s') for r in (numerator, denominator)]
+    if None in values or not values[1]:
+        return None
+    return {'target': name, 'required': 'information', 'value': values[0] / values[1],
+            'met': None, 'note': f'CPU share {numerator["cpu_share"]:.2f} vs '
+            f'{denominator["cpu_share"]:.2f}'}
+
+
 def targets(rows: List[dict], baseline: Optional[str], realtime: dict) -> List[dict]:
-    """The issue's targets from the default rows (baseline: its design label or None)."""
+    """The issue's targets from the default rows (baseline: its design label or None), each
+    followed by the same ratio on CPU time where both rows have it (information)."""
     one = default_row(rows, 'one_process')
     sep = default_row(rows, 'separate_processes')
     core = default_row(rows, 'core_only')
+    base_one = default_row(rows, 'one_process', design=baseline) if baseline else None
+    base_sep = default_row(rows, 'separate_processes', design=baseline) if baseline else None
     out = [
         _ratio_target('one_process lockstep rtf / baseline one_process lockstep rtf', one,
-                      default_row(rows, 'one_process', design=baseline) if baseline else None,
-                      5.0),
+                      base_one, 5.0),
+        _cpu_ratio('  the same in sim s per CPU s', one, base_one),
         _ratio_target('separate_processes lockstep rtf / baseline separate_processes '
-                      'lockstep rtf', sep, default_row(rows, 'separate_processes',
-                                                       design=baseline) if baseline else None,
-                      4.0),
+                      'lockstep rtf', sep, base_sep, 4.0),
+        _cpu_ratio('  the same in sim s per CPU s', sep, base_sep),
         _ratio_target('one_process lockstep rtf / core_only rtf', one, core, 0.5),
+        _cpu_ratio('  the same in sim s per CPU s', one, core),
     ]
+    out = [t for t in out if t is not None]
     core_rtf = _rtf(core)
     for setup in ('one_process', 'separate_processes'):
         found = realtime.get(setup)
@@ -89,9 +104,10 @@ def targets(rows: List[dict], baseline: Optional[str], realtime: dict) -> List[d
             continue
         factor = found.get('sustained_factor')
         value = {'target': f'{setup} realtime: highest sustained real_time_factor',
-                 'required': 'reported (under 1 % misses, p99 <= 3 ms, the sim at pace)',
+                 'required': 'reported: < 1 % misses, p99 <= 3 ms, the sim at pace',
                  'value': factor, 'met': None,
-                 'note': 'none of the factors tried' if factor is None else 'reported'}
+                 'note': 'none of the factors tried was sustained' if factor is None
+                 else 'reported'}
         out.append(value)
         if setup == 'one_process':
             applies = core_rtf is not None and core_rtf >= 2.0
@@ -100,7 +116,7 @@ def targets(rows: List[dict], baseline: Optional[str], realtime: dict) -> List[d
                 (f'does not apply here: core_only rtf {core_rtf:.3f} < 2' if core_rtf
                  is not None else 'core_only not measured')
             out.append({'target': 'one_process realtime sustained at 1.0 where core_only '
-                        'rtf >= 2', 'required': 'real_time_factor 1.0', 'value': factor,
+                        'rtf >= 2', 'required': 'required 1.0', 'value': factor,
                         'met': met, 'note': note})
     return out
 
@@ -135,15 +151,15 @@ def print_report(report: dict) -> None:
           'joint_states sample -> its joint_commands)')
     for row in report['results']:
         print('  ' + row_line(row))
-    print(f"\ntargets (load average {report['load_average']}, calibration "
-          f"{report['calibration_s']:.2f} s CPU, at the end {report['load_average_end']}, "
-          f"{report['calibration_end_s']:.2f} s)")
+    load = [round(v, 2) for v in report['load_average']]
+    load_end = [round(v, 2) for v in report['load_average_end']]
+    print(f"\ntargets (load average {load}, calibration {report['calibration_s']:.2f} s CPU; "
+          f"at the end {load_end}, {report['calibration_end_s']:.2f} s)")
     for t in report['targets']:
         value = t['value']
         shown = '-' if value is None else (f'{value:.3g}' if isinstance(value, float)
                                            else str(value))
         verdict = {True: 'MET', False: 'MISSED', None: ''}[t['met']]
-        print(f"  {t['target']:<82} {shown:>7}  (required {t['required']}) {verdict:<6} "
-              f"{t['note']}")
+        print(f"  {t['target']:<76} {shown:>7}  ({t['required']}) {verdict:<6} {t['note']}")
     for skipped in report['skipped']:
         print(f"  skipped: {skipped['what']}: {skipped['reason']}")

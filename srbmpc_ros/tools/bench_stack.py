@@ -38,7 +38,7 @@ from typing import Callable, List, Optional
 
 from . import bench_report as report
 
-DEFAULT_FACTORS = (1.0, 0.5, 0.25, 0.1, 0.05, 0.025, 0.01)
+DEFAULT_FACTORS = (1.0, 0.5, 0.25, 0.1, 0.05, 0.02)
 BASELINE_COMMIT = '9509d1a'
 FIGURES = ('rtf', 'latency_median_ms', 'latency_p99_ms', 'deadline_miss_fraction')
 #: wall seconds a run needs beyond its sim time (start-up and shut-down), for the budget
@@ -93,6 +93,10 @@ class Bench:
             row.update({name: None for name in FIGURES})
             row['error'] = f'{type(err).__name__}: {err}'[:500]
         row['run_wall_s'] = time.monotonic() - t0
+        if row.get('cpu_s') and row.get('wall_s') and row.get('sim_s'):
+            # on a shared machine the CPU the run got says as much as the wall clock
+            row['cpu_share'] = row['cpu_s'] / row['wall_s']
+            row['sim_s_per_cpu_s'] = row['sim_s'] / row['cpu_s']
         if row['mode'] == 'realtime':
             row['sustained'] = report.sustained(row)
         self.rows.append(row)
@@ -169,7 +173,7 @@ class Bench:
         self.realtime[setup] = {'sustained_factor': passed, 'tried': tried}
 
     def baseline(self, path: str, label: str, setup: str) -> None:
-        keys = {'setup': setup, 'mode': 'lockstep'}
+        keys = {'design': label, 'setup': setup, 'mode': 'lockstep'}
         estimate = self.args.duration / 0.02 + STARTUP_S['baseline']
         limit = self.timeout(estimate)
 
@@ -193,8 +197,7 @@ class Bench:
                     raise RuntimeError(f'baseline run failed ({process.returncode}): '
                                        f'{tail(process)}')
                 return json.loads(out.read_text())
-        row = self.measure(keys, run)
-        row['design'] = label
+        self.measure(keys, run)
 
 
 def baseline_label(path: str) -> str:
@@ -292,9 +295,9 @@ def main(argv=None) -> int:
             bench.realtime_search(setup)
     if not args.no_variants and 'one_process' in setups:
         half = args.duration / 2.0
-        bench.lockstep('one_process', 'sensors at 1 kHz (joint_state_rate_hz, imu_rate_hz '
-                       '1000)', half, common=[Parameter('joint_state_rate_hz', value=1000.0),
-                                              Parameter('imu_rate_hz', value=1000.0)])
+        kilohertz = [Parameter('joint_state_rate_hz', value=1000.0),
+                     Parameter('imu_rate_hz', value=1000.0)]
+        bench.lockstep('one_process', 'sensors at 1 kHz', half, common=kilohertz)
         bench.lockstep('one_process', 'SingleThreadedExecutor', half, executor='single')
     out = {'load_average': load, 'calibration_s': calibration,
            'load_average_end': list(os.getloadavg()), 'calibration_end_s': calibration_s(),
