@@ -2,7 +2,8 @@
 own harness, in a child process whose PYTHONPATH is a git worktree of that commit
 (`git worktree add /tmp/baseline 9509d1a`). Run as a script, never imported by the working
 tree's package (this file must not import srbmpc_ros at module level: `srbmpc_ros` is the
-baseline's here):
+baseline's here). Start it in the baseline's folder: its node processes are `python -m
+srbmpc_ros.nodes.<node>`, which imports from the current folder first.
 
     PYTHONPATH=/tmp/baseline python bench_baseline.py run --setup one_process \
         --duration 3 --json out.json
@@ -108,6 +109,10 @@ def _figures(record, loop: dict) -> dict:
 
 def run(setup: str, duration_s: float, wall_limit_s: float) -> dict:
     import srbmpc_ros
+    package = Path(srbmpc_ros.__file__).resolve().parents[1]
+    if package != Path.cwd().resolve():
+        raise RuntimeError(f'the baseline package is {package} but its node processes would '
+                           f'import from {Path.cwd()}: start this in the baseline tree')
     instrument()
     if setup == 'one_process':
         from srbmpc_ros.tools.stack_demo import Scenario, run_stack
@@ -128,7 +133,7 @@ def run(setup: str, duration_s: float, wall_limit_s: float) -> dict:
         record = bench_stack.run_processes(duration_s, wall_limit_s=wall_limit_s)
         loop = record.counters.get('sim_node', {})
     row = _figures(record, loop)
-    row['package'] = str(Path(srbmpc_ros.__file__).resolve().parents[1])
+    row['package'] = str(package)
     return row
 
 

@@ -34,7 +34,10 @@ from ..nodes.node_base import RELIABLE, make_executor
 from ..nodes.wiring import CONTROL_NODES
 from .stack_demo import Probe, Record, _record
 
-PROFILE = Path(__file__).resolve().parents[2] / 'config' / 'ros' / 'fastdds_fast_discovery.xml'
+#: the tree this package is in: node children start there, so that `python -m` (which puts
+#: the current folder first on sys.path) runs the same code as the benchmark
+TREE = Path(__file__).resolve().parents[2]
+PROFILE = TREE / 'config' / 'ros' / 'fastdds_fast_discovery.xml'
 PAUSE_AT_START_S = 1e-6
 
 
@@ -54,16 +57,18 @@ def child_env(pythonpath: Optional[str] = None, base: Optional[dict] = None) -> 
 
 
 class Children:
-    """Child processes in their own sessions; stop() always ends them (SIGINT, then SIGKILL
-    to the whole process group after a grace period). stderr goes to temporary files."""
+    """Child processes in their own sessions, started in `cwd` (default: this tree); stop()
+    always ends them (SIGINT, then SIGKILL to the whole process group after a grace period).
+    stderr goes to temporary files."""
 
     def __init__(self) -> None:
         self.processes: List[subprocess.Popen] = []
 
-    def start(self, command: Sequence[str], env: dict) -> subprocess.Popen:
+    def start(self, command: Sequence[str], env: dict, cwd: Path = TREE) -> subprocess.Popen:
         log = tempfile.TemporaryFile()
-        process = subprocess.Popen(list(command), env=env, stdout=subprocess.DEVNULL,
-                                   stderr=log, start_new_session=True)
+        process = subprocess.Popen(list(command), env=env, cwd=str(cwd),
+                                   stdout=subprocess.DEVNULL, stderr=log,
+                                   start_new_session=True)
         process.log = log
         self.processes.append(process)
         return process

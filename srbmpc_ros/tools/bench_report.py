@@ -133,7 +133,8 @@ def row_line(row: dict) -> str:
         what = f"factor {row['real_time_factor']:g}" + ('' if 'variant' in row else ' (default)')
     head = f"{row.get('design', ''):<16} {row['setup']:<18} {row['mode']:<8} {what:<26}"
     if row.get('error'):
-        return f'{head} ERROR: {row["error"]}'
+        lines = row['error'].strip().splitlines()
+        return f'{head} ERROR: {lines[0][:80]} ... {lines[-1][-160:]}'
     miss = row.get('deadline_miss_fraction')
     extra = ''
     if row['mode'] == 'realtime':

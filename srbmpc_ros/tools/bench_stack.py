@@ -91,7 +91,8 @@ class Bench:
             row.update(run())
         except Exception as err:  # noqa: BLE001  (a failed run is a row that says so)
             row.update({name: None for name in FIGURES})
-            row['error'] = f'{type(err).__name__}: {err}'[:500]
+            text = f'{type(err).__name__}: {err}'
+            row['error'] = text if len(text) <= 2000 else '...' + text[-2000:]
         row['run_wall_s'] = time.monotonic() - t0
         if row.get('cpu_s') and row.get('wall_s') and row.get('sim_s'):
             # on a shared machine the CPU the run got says as much as the wall clock
@@ -129,10 +130,13 @@ class Bench:
         return self.measure(keys, lambda: run_separate(
             'lockstep', duration, wall_limit_s=self.timeout(estimate)))
 
-    def _trial(self, setup: str, factor: float) -> dict:
+    def _trial_duration(self, factor: float) -> float:
+        """Sim seconds of a realtime trial: factor x --realtime-wall, within the bounds."""
         a = self.args
-        duration = min(a.realtime_duration, max(a.realtime_min_duration,
-                                                factor * a.realtime_wall))
+        return min(a.realtime_duration, max(a.realtime_min_duration, factor * a.realtime_wall))
+
+    def _trial(self, setup: str, factor: float) -> dict:
+        duration = self._trial_duration(factor)
         estimate = duration / factor + STARTUP_S[setup]
         keys = {'setup': setup, 'mode': 'realtime', 'real_time_factor': factor}
         if factor != 1.0:
@@ -146,11 +150,8 @@ class Bench:
             'realtime', duration, factor, wall_limit_s=self.timeout(estimate)))
 
     def _trial_fits(self, setup: str, factor: float) -> bool:
-        a = self.args
-        duration = min(a.realtime_duration, max(a.realtime_min_duration,
-                                                factor * a.realtime_wall))
         return self.fits(f'{setup} realtime at {factor:g}',
-                         duration / factor + STARTUP_S[setup])
+                         self._trial_duration(factor) / factor + STARTUP_S[setup])
 
     def realtime_search(self, setup: str) -> None:
         """1.0 first (the default), then downwards until sustained, then one refinement."""
@@ -186,7 +187,8 @@ class Bench:
                 process = children.start(
                     [sys.executable, str(script), 'run', '--setup', setup, '--duration',
                      str(self.args.duration), '--wall-limit', str(limit), '--json', str(out)],
-                    child_env(pythonpath=str(Path(path).resolve())))
+                    child_env(pythonpath=str(Path(path).resolve())),
+                    cwd=Path(path).resolve())      # its node processes' `python -m` too
                 try:
                     process.wait(timeout=limit + 60.0)
                 except subprocess.TimeoutExpired:
