@@ -289,13 +289,17 @@ class SimNode(StackNode):
         self._publish_clock(force=True)
         self.publish_truth()
         max_catch_up = max(1, int(0.02 / self.params['physics_dt_s']))
+
+        def sim_now_ns() -> int:            # the sim time the wall clock says it is
+            return sim0_ns + int((time.monotonic() - wall0) * factor * cv.NS_PER_S)
+
         while not self._stop.is_set():
             now = time.monotonic()
             if self._paused():
                 wall0, sim0_ns = now, self.t_ns
                 time.sleep(0.005)
                 continue
-            target_ns = sim0_ns + int((now - wall0) * factor * cv.NS_PER_S)
+            target_ns = sim_now_ns()
             steps = 0
             while self.t_ns + self.dt_ns <= target_ns and not self._paused():
                 if steps >= max_catch_up:
@@ -307,21 +311,20 @@ class SimNode(StackNode):
                 for name, stream in self._streams.items():
                     self._sample(name, stream, outbox)
                 steps += 1
-            self._flush(outbox)
+            # messages go out at their publication time (between physics steps too)
+            self._flush(outbox, min(sim_now_ns(), self.t_ns + self.dt_ns))
             self._publish_clock()
-            due = [publish_ns for publish_ns, *_ in outbox]
-            next_ns = min([self.t_ns + self.dt_ns] + due)
-            wait_s = (next_ns - (sim0_ns + (time.monotonic() - wall0) * factor * cv.NS_PER_S)) \
-                / (factor * cv.NS_PER_S)
+            next_ns = min([self.t_ns + self.dt_ns] + [item[0] for item in outbox])
+            wait_s = (next_ns - sim_now_ns()) / (factor * cv.NS_PER_S)
             if wait_s > 0.0:
                 time.sleep(min(wait_s, 0.01))
 
-    def _flush(self, outbox: list) -> None:
-        """Publish the queued sensor messages whose publication time has come."""
+    def _flush(self, outbox: list, now_ns: int) -> None:
+        """Publish the queued sensor messages whose publication time (sim ns) has come."""
         if not outbox:
             return
         outbox.sort(key=lambda item: item[0])
-        while outbox and outbox[0][0] <= self.t_ns:
+        while outbox and outbox[0][0] <= now_ns:
             _, name, stamp_ns, data = outbox.pop(0)
             if name == 'joint_states':
                 self.pub_js.publish(data)

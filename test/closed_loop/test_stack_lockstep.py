@@ -115,7 +115,7 @@ def test_gait_switch_through_the_topics():
 @pytest.mark.slow
 def test_trot_with_the_nodes_as_separate_processes():
     """The same trot, each node its own process started with its defaults."""
-    from srbmpc_ros.tools.bench_stack import run_processes
+    from srbmpc_ros.tools.bench_processes import run_processes
     record = run_processes(20.0)
     s = summary(record, load_robot('panther').nominal_height_m)
     print(s)
