@@ -54,9 +54,13 @@ class FlipController:
         return self.reference.at(t + 0.5 * self.dt_s).contact
 
     def touchdown_point(self, t: float, state: RigidBodyState, leg: int) -> np.ndarray:
-        """A landing foot goes down under its hip (nominal stance), onto the real ground."""
-        nominal = flip.nominal_feet_world(state.p_world, state.R_world_body, self.robot)[leg]
-        return self.ground.project(nominal)
+        """A landing foot goes where the reference puts it relative to the body (its offset
+        from the reference CoM, in the reference body frame, applied to the actual body),
+        projected onto the real ground."""
+        foot = self.reference.at(t + 0.5 * self.dt_s).feet[leg]   # the row that lands it
+        pose = self.reference.at(t)
+        offset_body = pose.R.T @ (foot - pose.p)
+        return self.ground.project(state.p_world + state.R_world_body @ offset_body)
 
     def normal(self, point: np.ndarray) -> np.ndarray:
         return self.ground.normal(point[0])

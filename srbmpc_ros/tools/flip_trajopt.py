@@ -3,47 +3,50 @@
 Single-rigid-body model of srbmpc_ros/core/srb_dynamics.py (eq. 3, R as its 9 entries),
 multiple shooting with one RK4 step per 5 ms interval and forces constant per interval,
 solved with casadi + IPOPT (MUMPS); deterministic. Writes the reference CSV read by
-srbmpc_ros.core.flip_reference.FlipReference and a metadata YAML next to it.
+srbmpc_ros.core.flip_reference.FlipReference and a metadata YAML next to it
+(srbmpc_ros/tools/flip_trajopt_output.py).
 
 Schedule: four feet on the ramp [0, 0.1) s, hind feet [0.1, 0.2) s, flight [0.2, 0.5) s,
 touchdown at 0.5 s on the flat ground with R = Rz(pi) (upright, facing away from the ramp),
-CoM at nominal height over feet placed under the hips, then four feet on the flat ground
-[0.5, 0.6) s, optimized too (braking the landing; not a hold), so every row satisfies the
-dynamics. Constraints: friction pyramid and 0 <= f_n <= f_max in each foot's ground frame
-(ramp frame for ramp feet), swing forces zero, stance feet fixed, hip-to-foot distance
-<= reach, stance feet not above their hip along body z, CoM clearance above the ground in
-flight, R(0.5) = Rz(pi).
+CoM at nominal height, the landing feet on the ground within landing_offset_max_m (x, y) of
+under the hips (where they go is optimized: a robot reaches for the ground ahead of its
+spin), then four feet on the flat ground [0.5, 0.6) s, optimized too (braking the landing;
+not a hold), so every row satisfies the dynamics. Constraints: friction pyramid and
+0 <= f_n <= f_max in each foot's ground frame (ramp frame for ramp feet), swing forces zero,
+stance feet fixed, hip-to-foot distance <= reach, stance feet not above their hip along body
+z, CoM clearance above the ground in flight, R(0.5) = Rz(pi).
 
-Flight about the pitch axis: a torque-free body whose angular momentum stays near its
-largest-inertia (pitch) axis keeps that axis near the fixed world momentum, so the body y
-axis, which ends at -y world (R = Rz(pi)), must already point near -y at take-off: the half
-twist is made on the ramp (mostly on the hind feet, which end up crossed under the body) and
-the flight is a somersault with a bounded wobble. Stage 2 constrains the pitch share of the
-body momentum, |L_y| >= pitch_fraction |L| (0.85), at every flight node. The normal force is
-bounded at 2.5 m g per foot, below the 4 m g a controller may use, to leave it authority to
-correct (with 2 m g a share of 0.85 is infeasible; with 4 m g, 0.9 is the limit and puts the
-hind forces on both bounds, 0.95 is infeasible). The cost charges the off-pitch momentum in
-flight, the force effort and its rate, and the residual motion at 0.6 s.
+The back flip passes pitch 90 degrees: in flight the body somersaults about its y axis, kept
+near horizontal, so its x axis sweeps through the vertical (over the top, nose up, about
+70 ms before touchdown). Flight about the pitch axis: a torque-free body whose angular
+momentum stays near its largest-inertia (pitch) axis keeps that axis near the fixed world
+momentum, so the body y axis, which ends at -y world (R = Rz(pi)), must already point near
+-y at take-off: most of the half twist is made on the ramp (on the hind feet, which end up
+crossed under the body), the rest by the bounded wobble of the flight. The last stage
+constrains the pitch share of the body momentum, |L_y| >= pitch_fraction |L| (0.85), at every
+flight node. The normal force is bounded at 2.5 m g per foot, below the 4 m g a controller may
+use, to leave it authority to correct. The cost charges the off-pitch momentum in flight, the
+force effort and its rate, and the residual motion at 0.6 s. See solve_flip for the
+continuation that gets there.
 
 Usage: python -m srbmpc_ros.tools.flip_trajopt [--alpha-deg 45] [--out config/flip/...csv]
 """
 import argparse
-import subprocess
+import copy
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from ..core import so3
-from ..core.flip_reference import (csv_columns, initial_state, nominal_feet_world,
-                                   ramp_normal, ramp_tangent)
-from ..core.legs import LEGS, NUM_LEGS
+from ..core.flip_reference import initial_state, ramp_normal, ramp_tangent
+from ..core.legs import NUM_LEGS
 from ..core.robot import DEFAULT_ROBOT, load_robot
-from ..core.srb_dynamics import continuous_dynamics
 from ..errors import ConfigError, SolverError
+from .flip_trajopt_output import metadata, reference_table, write_outputs
 
 HIND = (2, 3)  # HL, HR in LEGS order
 
@@ -69,7 +72,10 @@ class FlipProblem:
     weight_effort: float = 1.0        # sum dt |u / m g|^2
     weight_rate: float = 0.5          # sum |du / m g|^2 within a phase
     weight_axis: float = 10.0         # flight: off-pitch body momentum / reference momentum
-    pitch_fraction: float = 0.85      # flight: |L_y| >= this |L| (body momentum), stage 2
+    pitch_fraction: float = 0.85      # flight: |L_y| >= this |L| (body momentum), last stage
+    body_y_tilt_schedule_deg: tuple = (40.0, 25.0)  # flight: body y within this of level
+    pitch_passage_deg: float = 84.0   # |ZYX pitch| >= this at the flight node nearest 90
+    landing_offset_max_m: float = 0.15  # landing feet within this (x, y) of under the hips
     weight_final_v: float = 10.0      # |v(t_end)|^2
     weight_final_w: float = 0.5       # |w(t_end)|^2
     weight_final_R: float = 1.0       # 3 - tr(Rz(pi)^T R(t_end))
@@ -91,6 +97,22 @@ class FlipProblem:
         contact[slice(*ph['hind_ramp']), HIND[0]:HIND[1] + 1] = True
         contact[slice(*ph['four_flat'])] = True
         return contact
+
+
+@dataclass(frozen=True)
+class Stage:
+    """The flight constraints one solve of the continuation adds (None: not imposed).
+
+    body_y_tilt_max_deg: the body y axis (the somersault axis) within this of horizontal at
+    every flight node, so the body x axis sweeps a near-vertical plane; vertical_node (k,
+    sign): world z of the body x axis, sign R[2, 0] >= sin(pitch_passage_deg) at node k
+    (nose up for +1, down for -1); pitch_fraction: |L_y| >= this |L| of the body momentum
+    at every flight node.
+    """
+
+    body_y_tilt_max_deg: float = None
+    vertical_node: tuple = None
+    pitch_fraction: float = None
 
 
 def _smooth(s):
@@ -207,9 +229,11 @@ def landing_feet(p_touchdown, robot):
             for i in range(NUM_LEGS)]
 
 
-def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=None,
-          warm_start=None) -> dict:
-    """Build and solve the NLP; returns nodes X (N+1, 18), forces U (N, 12), feet, stats."""
+def solve(problem: FlipProblem, robot, stage: Stage = Stage(), warm_start: dict = None,
+          verbose: bool = False) -> dict:
+    """Build and solve the NLP with the stage's flight constraints, from the smooth guess or
+    warm_start (a previous result); returns nodes X (N+1, 18), forces U (N, 12), landing
+    offsets (4, 2), feet, stats. Raises SolverError if IPOPT fails."""
     try:
         import casadi as ca
     except ImportError as err:
@@ -226,7 +250,11 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=Non
     opti = ca.Opti()
     X, U = opti.variable(18, n + 1), opti.variable(12, n)
     k_td = ph['four_flat'][0]
-    feet_land = [ca.vertcat(*row) for row in landing_feet(X[0:3, k_td], robot)]
+    land_offset = opti.variable(2, NUM_LEGS)
+    opti.subject_to(opti.bounded(-problem.landing_offset_max_m, ca.vec(land_offset),
+                                 problem.landing_offset_max_m))
+    feet_land = [ca.vertcat(*row) + ca.vertcat(land_offset[:, i], 0)
+                 for i, row in enumerate(landing_feet(X[0:3, k_td], robot))]
     frame_ramp = np.column_stack([ramp_tangent(problem.alpha_rad), [0, 1, 0],
                                   ramp_normal(problem.alpha_rad)])
     hips_b = robot.hip_positions_body
@@ -273,12 +301,22 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=Non
         w = X[15:18, k]
         off_axis = ca.vertcat(robot.inertia_body[0, 0] * w[0], robot.inertia_body[2, 2] * w[2])
         cost += problem.weight_axis * problem.dt_s * ca.sumsqr(off_axis / ref_momentum)
+    flight_nodes = range(ph['flight'][0], ph['flight'][1] + 1)
     # Flight about the pitch axis: the pitch share of the body angular momentum stays above
     # pitch_fraction at every flight node (torque-free polhode kept near the stable y axis).
-    if pitch_fraction is not None:
-        for k in range(ph['flight'][0], ph['flight'][1] + 1):
+    if stage.pitch_fraction is not None:
+        for k in flight_nodes:
             L = ca.DM(robot.inertia_body) @ X[15:18, k]
-            opti.subject_to(L[1] ** 2 >= pitch_fraction ** 2 * ca.sumsqr(L))
+            opti.subject_to(L[1] ** 2 >= stage.pitch_fraction ** 2 * ca.sumsqr(L))
+    # Somersault plane near vertical: the world z of the body y axis, R[2, 1], is small.
+    if stage.body_y_tilt_max_deg is not None:
+        tilt = float(np.sin(np.radians(stage.body_y_tilt_max_deg)))
+        for k in flight_nodes:
+            opti.subject_to(opti.bounded(-tilt, X[6 + 5, k], tilt))  # vec(R) is column-major
+    # Pitch 90 degrees: the body x axis near vertical, R[2, 0] = -sin(ZYX pitch), at one node.
+    if stage.vertical_node is not None:
+        k_v, sign = stage.vertical_node
+        opti.subject_to(sign * X[6 + 2, k_v] >= np.sin(np.radians(problem.pitch_passage_deg)))
     opti.subject_to(opti.bounded(-problem.w_max_radps, ca.vec(X[15:18, :]),
                                  problem.w_max_radps))
 
@@ -301,7 +339,8 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=Non
         X_guess, U_guess = initial_guess(problem, robot, x0, feet_ramp)
         U_guess[~np.repeat(contact, 3, axis=1)] = 0.0
     else:
-        X_guess, U_guess = warm_start
+        X_guess, U_guess = warm_start['X'], warm_start['U']
+        opti.set_initial(land_offset, warm_start['landing_offsets_m'].T)
     opti.set_initial(X, X_guess.T)
     opti.set_initial(U, U_guess.T)
     opti.solver('ipopt', {'expand': True, 'print_time': False},
@@ -312,165 +351,57 @@ def solve(problem: FlipProblem, robot, verbose: bool = False, pitch_fraction=Non
         sol = opti.solve()
     except RuntimeError as err:
         stats = opti.stats()
-        raise SolverError(f'IPOPT failed: {stats.get("return_status")} after '
+        raise SolverError(f'IPOPT failed ({stage}): {stats.get("return_status")} after '
                           f'{stats.get("iter_count")} iterations') from err
     wall = time.perf_counter() - start
     stats = sol.stats()
     X_sol, U_sol = np.array(sol.value(X)).T, np.array(sol.value(U)).T
-    return {'X': X_sol, 'U': U_sol, 'feet_ramp': feet_ramp,
-            'feet_land': np.array(landing_feet(X_sol[k_td, 0:3], robot)),
+    offsets = np.array(sol.value(land_offset)).reshape(2, NUM_LEGS).T
+    return {'X': X_sol, 'U': U_sol, 'feet_ramp': feet_ramp, 'landing_offsets_m': offsets,
+            'feet_land': np.array(landing_feet(X_sol[k_td, 0:3], robot))
+            + np.column_stack([offsets, np.zeros(NUM_LEGS)]),
             'contact': contact, 'cost': float(sol.value(cost)),
             'stats': {'return_status': str(stats['return_status']),
                       'iterations': int(stats['iter_count']), 'wall_time_s': round(wall, 3),
                       'objective': float(sol.value(cost)),
-                      'variables': int(opti.nx), 'constraints': int(opti.ng)}}
+                      'variables': int(opti.nx), 'constraints': int(opti.ng),
+                      'stage': {k: (list(v) if isinstance(v, tuple) else v)
+                                for k, v in asdict(stage).items()}}}
+
+
+def nearest_vertical_node(problem: FlipProblem, X: np.ndarray) -> tuple:
+    """(k, sign) of the flight node whose body x axis is nearest vertical (sign +1: nose up)."""
+    k0, k1 = problem.intervals()['flight']
+    nose_z = X[k0:k1 + 1, 6 + 2]  # R[2, 0]: world z of the body x axis
+    k = int(np.argmax(np.abs(nose_z)))
+    return k0 + k, float(np.sign(nose_z[k]))
 
 
 def solve_flip(problem: FlipProblem, robot, verbose: bool = False) -> dict:
-    """Two deterministic stages: (1) from the smooth guess with the pitch axis only charged in
-    the cost, (2) warm-started from (1) with the flight pitch-momentum share constrained to
-    >= problem.pitch_fraction (a cold start with that constraint stalls as locally infeasible).
+    """The deterministic continuation (each solve warm-starts the next; a cold start with the
+    later constraints stalls as locally infeasible):
+    (1) from the smooth guess, the pitch axis only charged in the cost; (2) the somersault
+    plane levelled, body y within each angle of body_y_tilt_schedule_deg of horizontal in
+    flight; (3) |ZYX pitch| >= pitch_passage_deg at the flight node nearest vertical in (2);
+    (4) and the flight pitch-momentum share >= pitch_fraction.
     """
-    first = solve(problem, robot, verbose=verbose)
-    second = solve(problem, robot, verbose=verbose, pitch_fraction=problem.pitch_fraction,
-                   warm_start=(first['X'], first['U']))
-    s1, s2 = first['stats'], second['stats']
-    second['stats'] = {**s2, 'iterations': s1['iterations'] + s2['iterations'],
-                       'wall_time_s': round(s1['wall_time_s'] + s2['wall_time_s'], 3),
-                       'stage1': s1, 'stage2': dict(s2)}
-    return second
-
-
-def reference_table(problem: FlipProblem, robot, result: dict) -> np.ndarray:
-    """Rows of the CSV (csv_columns order) from the solution."""
-    X, U, contact = result['X'], result['U'].copy(), result['contact']
-    U[~np.repeat(contact, 3, axis=1)] = 0.0  # swing forces: exactly 0 (IPOPT gives ~1e-15)
-    n = U.shape[0]
-    k_hind_off = problem.intervals()['hind_ramp'][1]
-    rows = []
-    for k in range(n + 1):
-        ki = min(k, n - 1)
-        R = so3.unvec(X[k, 6:15])
-        feet = nominal_feet_world(X[k, 0:3], R, robot)
-        for i in range(NUM_LEGS):
-            if contact[ki, i]:
-                feet[i] = result['feet_ramp'][i] if ki < k_hind_off else result['feet_land'][i]
-        rows.append(np.concatenate([[k * problem.dt_s], X[k, 0:6], R.reshape(-1), X[k, 15:18],
-                                    U[ki], contact[ki].astype(float), feet.reshape(-1)]))
-    return np.array(rows)
-
-
-def flight_sensitivity(problem: FlipProblem, robot, table: np.ndarray,
-                       rate_error_radps: float = 0.1) -> list:
-    """Touchdown orientation error (deg) after a take-off body-rate error of +-rate_error on
-    each body axis, torque-free flight replayed with the numpy model (RK4 per interval)."""
-    k_to, k_td = problem.intervals()['flight']
-    R_td = table[k_td, 7:16].reshape(3, 3)  # row-major columns R11..R33
-    x_to = np.concatenate([table[k_to, 1:7], so3.vec(table[k_to, 7:16].reshape(3, 3)),
-                           table[k_to, 16:19]])
-    no_force, no_feet = np.zeros(12), np.zeros((NUM_LEGS, 3))
-
-    def f(x):
-        return continuous_dynamics(x, no_force, no_feet, robot)
-    errors = []
-    for axis in range(3):
-        for sign in (1.0, -1.0):
-            x = x_to.copy()
-            x[15 + axis] += sign * rate_error_radps
-            for _ in range(k_td - k_to):
-                k1 = f(x)
-                k2 = f(x + 0.5 * problem.dt_s * k1)
-                k3 = f(x + 0.5 * problem.dt_s * k2)
-                k4 = f(x + problem.dt_s * k3)
-                x = x + problem.dt_s / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            R = so3.project(so3.unvec(x[6:15]))
-            errors.append(round(float(np.degrees(so3.angle_between(R, R_td))), 3))
-    return errors
-
-
-def summary(problem: FlipProblem, robot, table: np.ndarray) -> dict:
-    """Peak forces, rates, take-off and landing states, flight momentum axis."""
-    ph = problem.intervals()
-    u = table[:-1, 19:31].reshape(-1, NUM_LEGS, 3)
-    w = table[:, 16:19]
-    k_to, k_td = ph['flight']
-    L = table[k_to + 1:k_td, 16:19] @ robot.inertia_body
-    return {
-        'peak_force_per_leg_n': {leg: round(float(np.linalg.norm(u[:, i], axis=1).max()), 2)
-                                 for i, leg in enumerate(LEGS)},
-        'peak_body_rate_radps': round(float(np.linalg.norm(w, axis=1).max()), 3),
-        'takeoff_velocity_mps': np.round(table[k_to, 4:7], 4).tolist(),
-        'takeoff_w_body_radps': np.round(table[k_to, 16:19], 4).tolist(),
-        'touchdown_position_m': np.round(table[k_td, 1:4], 4).tolist(),
-        'touchdown_velocity_mps': np.round(table[k_td, 4:7], 4).tolist(),
-        'touchdown_w_body_radps': np.round(table[k_td, 16:19], 4).tolist(),
-        'final_velocity_mps': np.round(table[-1, 4:7], 4).tolist(),
-        'final_w_body_radps': np.round(table[-1, 16:19], 4).tolist(),
-        'touchdown_error_deg_for_0p1_radps_takeoff_rate_error_+x-x+y-y+z-z':
-            flight_sensitivity(problem, robot, table),
-        'flight_min_pitch_momentum_fraction': round(float(
-            np.min(np.abs(L[:, 1]) / np.linalg.norm(L, axis=1))), 4),
-    }
-
-
-def _git_revision() -> str:
-    try:
-        out = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, check=False, timeout=5)
-        return out.stdout.strip() or 'unknown'
-    except (OSError, subprocess.SubprocessError):
-        return 'unknown'
-
-
-def metadata(problem: FlipProblem, robot, result: dict, table: np.ndarray, argv) -> dict:
-    """The YAML written next to the CSV."""
-    import casadi as ca
-    ph = problem.intervals()
-    params = {k: (float(v) if isinstance(v, (float, np.floating)) else v)
-              for k, v in asdict(problem).items()}
-    return {
-        'description': 'Back flip with twist off a slope (Ding, Pandala & Park 2019, '
-                       'Sec. III-A-3): SRB trajectory optimization, srbmpc_ros.tools.flip_trajopt',
-        'robot': robot.name,
-        'alpha_deg': float(np.degrees(problem.alpha_rad)), 'alpha_rad': float(problem.alpha_rad),
-        'mu': problem.mu, 'fn_max_n': problem.fn_max_factor * robot.weight_n,
-        'reach_m': problem.reach_m, 'x_contact_m': problem.x_contact_m, 'dt_s': problem.dt_s,
-        'geometry': {
-            'frame': 'world x forward/uphill, y left, z up; R = R_world_body; w in body frame',
-            'ramp': 'z = x tan(alpha) for x >= 0; flat ground z = 0 for x < 0',
-            'ramp_normal': 'n = (-sin a, 0, cos a); tangents t = (cos a, 0, sin a), e_y',
-            'initial_pose': 'R0 = Ry(-alpha), at rest; CoM = c + h_nom n, c = (x_c, 0, x_c tan a);'
-                            ' feet c + hx t + hy e_y (hip x/y offsets)',
-            'touchdown_pose': 'R(t_touchdown) = Rz(pi); CoM at h_nom; feet under the hips, z = 0',
-            'contact_normal': 'ramp feet (t < t_hind_liftoff): n; landing feet: (0, 0, 1)',
-        },
-        'phases_s': {'four_feet_ramp': [0.0, problem.t_front_liftoff_s],
-                     'hind_feet_ramp': [problem.t_front_liftoff_s, problem.t_hind_liftoff_s],
-                     'flight': [problem.t_hind_liftoff_s, problem.t_touchdown_s],
-                     'four_feet_flat': [problem.t_touchdown_s, problem.t_end_s]},
-        'phase_intervals': {k: list(v) for k, v in ph.items()},
-        'landing_phase': 'optimized (braking on four fixed feet), not a hold',
-        'row_convention': 'u, contact, feet of row k act on [t_k, t_k+1); last row repeats; '
-                          'swing feet = nominal body-frame feet, zero force',
-        'initial_foot_positions_m': np.round(result['feet_ramp'], 12).tolist(),
-        'landing_foot_positions_m': np.round(result['feet_land'], 12).tolist(),
-        'solver': {**result['stats'], 'casadi': ca.__version__, 'nlp': 'ipopt + mumps',
-                   'transcription': 'multiple shooting, one RK4 step per interval, '
-                                    'piecewise-constant world-frame forces'},
-        'summary': summary(problem, robot, table),
-        'parameters': params,
-        'made_by': ' '.join(['python -m srbmpc_ros.tools.flip_trajopt', *argv]),
-        'git_revision': _git_revision(),
-    }
-
-
-def write_outputs(out_csv: Path, table: np.ndarray, meta: dict) -> None:
-    """CSV (full double precision, %.17g) and YAML metadata with the same stem."""
-    out_csv.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(out_csv, table, delimiter=',', fmt='%.17g', header=','.join(csv_columns()),
-               comments='')
-    with open(out_csv.with_suffix('.yaml'), 'w', encoding='utf-8') as stream:
-        yaml.safe_dump(meta, stream, sort_keys=False, default_flow_style=None, width=100)
+    tilt = problem.body_y_tilt_schedule_deg
+    result = solve(problem, robot, Stage(), verbose=verbose)
+    stages = [result['stats']]
+    plan = [Stage(body_y_tilt_max_deg=t) for t in tilt]
+    for stage in plan:
+        result = solve(problem, robot, stage, warm_start=result, verbose=verbose)
+        stages.append(result['stats'])
+    vertical = Stage(body_y_tilt_max_deg=tilt[-1] if tilt else None,
+                     vertical_node=nearest_vertical_node(problem, result['X']))
+    for stage in (vertical, replace(vertical, pitch_fraction=problem.pitch_fraction)):
+        result = solve(problem, robot, stage, warm_start=result, verbose=verbose)
+        stages.append(result['stats'])
+    result['stats'] = {**copy.deepcopy(stages[-1]),
+                       'iterations': sum(s['iterations'] for s in stages),
+                       'wall_time_s': round(sum(s['wall_time_s'] for s in stages), 3),
+                       'stages': stages}
+    return result
 
 
 def main(argv=None) -> int:
