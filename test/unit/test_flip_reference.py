@@ -117,25 +117,63 @@ def test_orientation_start_touchdown_and_orthonormality(ref):
     np.testing.assert_allclose(ref.w_body[0], 0.0, atol=1e-12)
 
 
+def _zyx_pitch_deg(R):
+    return np.degrees(np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0)))
+
+
 def test_body_flips_over_and_spins_about_pitch_in_flight(ref, robot):
-    # "Passes pitch 90 degrees": in the flip plane (world x-z) the nose swings over the top,
-    # from forward-up to backward-up (x_b . x changes sign with x_b . z > 0) in flight; the
-    # body is upside down at some time; the backward rotation about world y is a flip.
-    nose_x, nose_z = ref.R[:, 0, 0], ref.R[:, 2, 0]
-    over_the_top = (nose_x[:-1] > 0.0) & (nose_x[1:] <= 0.0) & (nose_z[:-1] > 0.5) & \
-        (nose_z[1:] > 0.5)
-    assert np.any(over_the_top[40:100])
+    # A back flip: the backward rotation about world y exceeds 270 degrees before touchdown
+    # and the body is upside down at some time.
+    k_to, k_td = int(round(0.2 / ref.dt)), int(round(0.5 / ref.dt))
     assert ref.R[:, 2, 2].min() < -0.9
-    k_td = int(round(0.5 / ref.dt))
     w_world = np.einsum('kij,kj->ki', ref.R, ref.w_body)
     backward_deg = -np.degrees(np.sum(w_world[:k_td, 1]) * ref.dt)
     assert backward_deg > 270.0
     # Flight: torque-free, momentum mostly on the largest-inertia (pitch) body axis.
-    L = ref.w_body[40:k_td + 1] @ robot.inertia_body
+    L = ref.w_body[k_to:k_td + 1] @ robot.inertia_body
     fraction = float(ref.metadata['parameters']['pitch_fraction'])
     assert fraction >= 0.85
     assert np.min(np.abs(L[:, 1]) / np.linalg.norm(L, axis=1)) > fraction - 1e-6
-    assert np.all(ref.u[40:k_td] == 0.0)
+    assert np.all(ref.u[k_to:k_td] == 0.0)
+
+
+def test_body_passes_pitch_ninety_in_flight(ref):
+    # The Euler singularity: the body x axis goes (near) vertical, ZYX pitch >= 80 degrees at
+    # a sample, and goes over the top there: while it points up within 25 degrees of the
+    # vertical its horizontal part reverses (so the ZYX yaw jumps by about pi across it).
+    k_to, k_td = int(round(0.2 / ref.dt)), int(round(0.5 / ref.dt))
+    pitch = _zyx_pitch_deg(ref.R[k_to:k_td + 1])
+    assert np.abs(pitch).max() >= 80.0
+    nose = ref.R[k_to:k_td + 1, :, 0]
+    up = nose[:, 2] > np.cos(np.radians(25.0))
+    first = last = int(np.argmax(np.abs(nose[:, 2])))
+    while first > 0 and up[first - 1]:
+        first -= 1
+    while last < len(up) - 1 and up[last + 1]:
+        last += 1
+    assert up[first] and nose[first, :2] @ nose[last, :2] < 0.0
+    # Somersault plane near vertical: body y within the optimized tilt of horizontal.
+    tilt = float(ref.metadata['parameters']['body_y_tilt_schedule_deg'][-1])
+    assert np.degrees(np.arcsin(np.abs(ref.R[k_to:k_td + 1, 2, 1]).max())) <= tilt + 1e-3
+
+
+def test_stance_feet_below_their_hips(ref, robot):
+    # Along body z, every stance foot is below its hip at both ends of its interval.
+    for k in range(len(ref.t) - 1):
+        for node in (k, k + 1):
+            legs = (ref.feet[k] - _hips(ref, robot, node)) @ ref.R[node]
+            assert np.all(legs[ref.contact[k], 2] <= TOL)
+
+
+def test_landing_feet_near_the_hips_on_the_flat(ref, robot):
+    k_td = int(round(0.5 / ref.dt))
+    offset = float(ref.metadata['parameters']['landing_offset_max_m'])
+    under_hips = _hips(ref, robot, k_td)
+    feet = ref.feet[k_td]
+    np.testing.assert_allclose(feet[:, 2], 0.0, atol=1e-12)
+    assert np.all(feet[:, 0] <= ref.metadata['parameters']['landing_x_max_m'] + TOL)
+    assert np.all(np.abs(feet[:, :2] - under_hips[:, :2]) <= offset + 1e-5)  # R ~ Rz(pi)
+    assert ref.p[k_td, 2] == pytest.approx(robot.nominal_height_m, abs=1e-6)
 
 
 def test_touchdown_is_insensitive_to_takeoff_rate_errors(ref, robot):
