@@ -16,7 +16,8 @@ PAPER_SCENARIOS = ('trot', 'bound', 'flip_twist', 'flip_twist_perturbed',
 
 def _line(name, summary):
     err = summary['max_abs_position_error_m']
-    text = (f'{name:32s} fell={str(summary["fell"]):5s} failures={summary["qp_failures"]:3d} '
+    text = (f'{name:32s} fell={str(summary["fell"]):5s} QP solved/no-QP/failed='
+            f'{summary["qp_solved"]}/{summary["no_qp_ticks"]}/{summary["qp_failures"]} '
             f'|e_p|max=({err[0]:.3f}, {err[1]:.3f}, {err[2]:.3f}) m '
             f'e_R max={summary["max_orientation_error_deg"]:6.2f} deg '
             f'v_last2s={summary["mean_velocity_last_2s_mps"][0]:+.3f} m/s '

@@ -21,7 +21,9 @@ def row(name, formulation, s):
     if 'landing_orientation_error_deg' in s:
         extra = (f'landing {s["landing_orientation_error_deg"]:.1f} deg, take-off '
                  f'{s["takeoff_orientation_error_deg"]:.1f} deg / '
-                 f'{s["takeoff_body_rate_error_radps"]:.2f} rad/s')
+                 f'{s["takeoff_body_rate_error_radps"]:.2f} rad/s; ticks: QP solved '
+                 f'{s["qp_solved"]}, no QP {s["no_qp_ticks"]}, failed '
+                 f'{s["qp_failures"]}')
     return (f'| {name} | {formulation} | {"yes" if s["fell"] else "no"} | {s["qp_failures"]} | '
             f'{100 * e[0]:.2f} / {100 * e[1]:.2f} / {100 * e[2]:.2f} | '
             f'{s["max_orientation_error_deg"]:.2f} | '
