@@ -37,8 +37,10 @@ def row(name, formulation, s):
     if 'landing_orientation_error_deg' in s:
         extra = (f'landing {s["landing_orientation_error_deg"]:.1f} deg, take-off '
                  f'{s["takeoff_orientation_error_deg"]:.1f} deg / '
-                 f'{s["takeoff_body_rate_error_radps"]:.2f} rad/s')
-    if s.get('no_qp_ticks'):
+                 f'{s["takeoff_body_rate_error_radps"]:.2f} rad/s; ticks: QP solved '
+                 f'{s["qp_solved"]}, no QP {s["no_qp_ticks"]}, failed '
+                 f'{s["qp_failures"]}')
+    elif s.get('no_qp_ticks'):
         extra += ('; ' if extra else '') + f'{s["no_qp_ticks"]} ticks without a QP'
     return (f'| {name} | {formulation} | {"yes" if s["fell"] else "no"} | {s["qp_failures"]} | '
             f'{100 * e[0]:.2f} / {100 * e[1]:.2f} / {100 * e[2]:.2f} | '
