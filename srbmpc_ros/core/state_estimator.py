@@ -190,6 +190,14 @@ class StateEstimator:
             np.full(3, s.process_position_density ** 2),
             np.full(3, s.process_accel_density ** 2), np.zeros(3 * NUM_LEGS)])
 
+    def set_settings(self, settings: EstimatorSettings) -> None:
+        """Live-tunable noise: takes effect at the next predict/correct; the state and its
+        covariance are kept."""
+        self.settings = settings
+        self._position_variances = np.full(3 * NUM_LEGS, settings.foot_position_std_m ** 2)
+        self._process_noise[:3] = settings.process_position_density ** 2
+        self._process_noise[3:6] = settings.process_accel_density ** 2
+
     def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: np.ndarray) -> None:
         s = self.settings
         if self._initial_p is not None:

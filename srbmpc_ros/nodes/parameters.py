@@ -150,11 +150,29 @@ SIM = (
           (0.0, 1e6), read_only=False),
 )
 
+#: the filter's noise (core.state_estimator.EstimatorSettings, same names), live: 0 keeps the
+#: robot description's value (config/robots/<robot>.yaml `estimator`)
+ESTIMATOR_NOISE = tuple(
+    Param(name, DOUBLE, 0.0, f"{text}; 0: the robot description's", (0.0, high),
+          read_only=False)
+    for name, text, high in (
+        ('process_accel_density', 'KF process noise: acceleration (m s^-2 / sqrt(Hz))', 100.0),
+        ('process_position_density', 'KF process noise: position (m / sqrt(Hz))', 1.0),
+        ('process_foot_stance_density', 'KF process noise: stance-foot slip (m / sqrt(Hz))',
+         1.0),
+        ('process_foot_swing_density', 'KF process noise: swing foot (m / sqrt(Hz))', 1000.0),
+        ('foot_position_std_m', 'leg kinematics: foot position 1-sigma (m)', 1.0),
+        ('foot_velocity_std_mps', 'leg kinematics: foot velocity 1-sigma (m/s)', 10.0),
+        ('foot_height_std_m', 'stance foot height on the ground 1-sigma (m)', 1.0),
+        ('velocity_gate_chi2', 'stance-foot velocity gate (squared Mahalanobis, 3 dof)',
+         1000.0)))
+
 ESTIMATOR = (
     ROBOT, MODE, DIAGNOSTICS,
     Param('imu_rate_hz', DOUBLE, 500.0, 'nominal IMU rate (for counting gaps)', (1.0, 10000.0)),
     Param('imu_timeout_s', DOUBLE, 0.02, 'the newest IMU sample may be this much older than a '
           'joint state (s); else no estimate (counted)', (0.001, 1.0), read_only=False),
+    *ESTIMATOR_NOISE,
 )
 
 SCHEDULER = (

@@ -10,6 +10,8 @@ kinematics at each joint-state stamp (late, out-of-order and missing samples are
 Lock-step: the estimate for t waits for an IMU sample at or after t and the newest plan
 stamped before t; realtime: it is computed as soon as the joint state arrives.
 """
+from dataclasses import replace
+
 import numpy as np
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
@@ -19,11 +21,13 @@ from trajectory_msgs.msg import JointTrajectory
 from ..core.leg_kinematics import joint_names
 from ..core.robot import load_robot
 from ..core.sensor_fusion import FusionSettings, SensorFusion
-from ..core.state_estimator import StateEstimator
+from ..core.state_estimator import EstimatorSettings, StateEstimator
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
 from .node_base import StackNode, run
+
+NOISE = tuple(param.name for param in parameters.ESTIMATOR_NOISE)
 
 
 class StateEstimatorNode(StackNode):
@@ -33,7 +37,10 @@ class StateEstimatorNode(StackNode):
         super().__init__('state_estimator_node', **kwargs)
         p = self.params
         self.robot = load_robot(p['robot'])
-        self.fusion = SensorFusion(StateEstimator.from_robot(self.robot), self._fusion_settings())
+        estimator = StateEstimator.from_robot(self.robot)
+        self._robot_noise = estimator.settings          # the description's: for 0 values
+        estimator.set_settings(self._noise(p))
+        self.fusion = SensorFusion(estimator, self._fusion_settings())
         self.codec = cv.JointCodec(joint_names())
         self.plans = PeriodicInput(strict=True)
         self._joints = []                  # lock-step: joint states waiting for their inputs
@@ -52,11 +59,19 @@ class StateEstimatorNode(StackNode):
         return FusionSettings(imu_period_s=1.0 / p['imu_rate_hz'],
                               imu_timeout_s=p['imu_timeout_s'])
 
+    def _noise(self, values: dict) -> EstimatorSettings:
+        """The filter noise: each parameter's value, or the description's where it is 0."""
+        return replace(self._robot_noise, **{
+            name: values[name] or getattr(self._robot_noise, name) for name in NOISE})
+
     def on_parameters(self, changes) -> SetParametersResult:
         for change in changes:
             if change.name == 'imu_timeout_s':
                 self.fusion.settings = FusionSettings(self.fusion.settings.imu_period_s,
                                                       change.value, self.fusion.settings.buffer)
+        noise = {c.name: c.value for c in changes if c.name in NOISE}
+        if noise:       # the ranges are checked by ROS; applied at the next sample
+            self.fusion.estimator.set_settings(self._noise({**self.params, **noise}))
         return SetParametersResult(successful=True)
 
     # ---- inputs --------------------------------------------------------------------------

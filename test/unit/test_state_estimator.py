@@ -219,3 +219,20 @@ def test_bad_input_raises_message_error(robot, field):
             estimator.update(1.001, imu, q, np.zeros(12), np.ones(3))
         else:
             estimator.update(0.5, imu, q, np.zeros(12), np.ones(4))
+
+
+def test_live_noise_settings_change_the_filter_and_keep_its_state(robot):
+    """set_settings (the estimator node's live noise parameters): less trust in the leg
+    kinematics gives a wider velocity estimate; the running filter keeps its state."""
+    from dataclasses import replace
+    trot = SyntheticTrot(robot)
+    default = StateEstimator.from_robot(robot)
+    _, base = run(robot, trot, 0.5, default, np.random.default_rng(7))
+    distrust = StateEstimator.from_robot(robot)
+    distrust.set_settings(replace(distrust.settings, foot_velocity_std_mps=0.5))
+    _, wide = run(robot, trot, 0.5, distrust, np.random.default_rng(7))
+    assert (wide[-1].velocity_std_mps > 2.0 * base[-1].velocity_std_mps).all()
+    t_s = default.t_s
+    default.set_settings(replace(default.settings, process_accel_density=5.0))
+    assert default.initialised and default.t_s == t_s
+    assert default.settings.process_accel_density == 5.0
