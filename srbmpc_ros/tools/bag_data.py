@@ -189,6 +189,10 @@ def _solve(data: RunData, rows, why: str) -> None:
     solve = np.array([_number(r[1].get('solve_ms')) for r in rows])
     safe = np.array([str(r[1].get('safe_stance', 'False')).lower() == 'true' for r in rows])
     data.solve = SolveTrack(t, solve, status, safe)
+    periods = [_number(r[1]['tick_period_ms']) for r in rows if 'tick_period_ms' in r[1]]
+    periods = [v for v in periods if np.isfinite(v) and v > 0.0]
+    if periods:            # each tick's own period (per gait): the most common one
+        data.tick_period_s = 1e-3 * float(np.median(periods))
 
 
 def _parameters(data: RunData, params: dict, folder: Path) -> None:
@@ -199,10 +203,12 @@ def _parameters(data: RunData, params: dict, folder: Path) -> None:
     else:
         data.mu_source = (f'default {DEFAULT_MU} (mpc_node parameters not in '
                           f'{folder / PARAMETERS_FILE})')
-    if 'dt_s' in mpc:
+    if data.tick_period_s:
+        pass                                   # from mpc/status (tick_period_ms)
+    elif float(mpc.get('dt_s', 0.0)) > 0.0:    # 0: each gait preset's step
         data.tick_period_s = float(mpc['dt_s'])
     elif data.solve is not None and len(data.solve.t_s) > 2:
         data.tick_period_s = float(np.median(np.diff(data.solve.t_s)))
-        data.notes.append('MPC tick period from the mpc/status stamps (no mpc_node dt_s)')
+        data.notes.append('MPC tick period from the mpc/status stamps (no tick_period_ms)')
     slope = float(sim.get('slope_rad', 0.0))
     data.ground_normal = ground_normal(slope)

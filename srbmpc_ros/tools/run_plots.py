@@ -266,7 +266,7 @@ def mpc_solve_time(data: RunData, notes: List[str]):
                        label=f'tick period {period_ms:g} ms')
         text.append(f'over the period: {int(np.sum(solve > period_ms))}')
     else:
-        notes.append('mpc_solve_time.png without the tick period: no mpc_node dt_s')
+        notes.append('mpc_solve_time.png without the tick period: not in mpc/status, no dt_s')
     ax.set_xlabel('solve time (ms)')
     ax.set_ylabel('ticks')
     ax.legend(fontsize=8)
