@@ -53,3 +53,18 @@ def test_realtime_trot_20s_meets_the_lockstep_thresholds():
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
     assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
     assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+
+
+@pytest.mark.slow
+def test_realtime_trot_20s_as_separate_processes():
+    """The same 20 s realtime trot with each node its own process (`ros2 run` with
+    mode:=realtime), judged by the same thresholds."""
+    from srbmpc_ros.tools.bench_processes import run_processes
+    record = run_processes(20.0, mode='realtime', factor=FACTOR_SLOW)
+    s = summary(record, load_robot('panther').nominal_height_m)
+    print({**s, 'factor': FACTOR_SLOW})
+    assert len(record.counters) == 5, record.counters
+    assert not s['fell'], s
+    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
+    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s

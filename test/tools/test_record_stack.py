@@ -12,6 +12,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import srbmpc_ros
+from srbmpc_ros.core.gait import load_gait
 from srbmpc_ros.nodes import conversions as cv
 from srbmpc_ros.nodes import topics
 from srbmpc_ros.nodes.bringup import Stack
@@ -34,7 +35,8 @@ def _default(table, name):
 # defaults (docs/parameters.md): sensors, ground truth, /clock, the plan and the MPC step.
 SENSOR_HZ = _default('SIM', 'joint_state_rate_hz')
 PLAN_HZ = 1.0 / _default('SCHEDULER', 'plan_step_s')
-MPC_HZ = 1.0 / _default('MPC', 'dt_s')
+# mpc_node dt_s 0: the gait preset's step (the run trots)
+MPC_HZ = 1.0 / (_default('MPC', 'dt_s') or load_gait(_default('SCHEDULER', 'gait')).mpc_dt_s)
 RATES_HZ = {'/joint_states': SENSOR_HZ, '/imu/data': _default('SIM', 'imu_rate_hz'),
             '/joint_commands': SENSOR_HZ, '/state_estimate': SENSOR_HZ,
             '/clock': _default('SIM', 'clock_rate_hz'), '/contact_plan': PLAN_HZ,
@@ -160,7 +162,7 @@ def test_parameters_robot_and_version_beside_the_bag(recorded):
                  '/leg_controller_node'):
         assert params[node]['ros__parameters']['robot'] == 'panther', node
     mpc = params['/mpc_node']['ros__parameters']
-    assert mpc['mu'] == pytest.approx(0.6) and mpc['dt_s'] == pytest.approx(0.02)
+    assert mpc['mu'] == pytest.approx(0.6) and mpc['dt_s'] == 0.0      # 0: the gait's step
     assert params['/sim_node']['ros__parameters']['stop_after_s'] == pytest.approx(SIM_S)
     robot = yaml.safe_load((bag / 'robot.yaml').read_text())
     assert robot['name'] == 'panther' and len(robot['joints']) == 12
