@@ -8,9 +8,11 @@ to the reference's initial state). After the reference ends (tau >= duration) th
 scheduler goes back to a stand.
 
 Legs (per leg, by the plan's contact flag and tau):
-- stance: the MPC's force through -J^T R^T f (core.leg_controller, unchanged); on the
-  landing stance (tau >= touchdown) plus a joint PD towards the landing angles
-  (`landing_kp`, `landing_kd`: the landing impedance);
+- stance: the MPC's force through -J^T R^T f (core.leg_controller, unchanged) plus a joint
+  PD: on the ramp (tau < touchdown) towards the IK of the reference's foot point in the
+  actual body frame (`takeoff_kp`, `takeoff_kd`; kp 0 by default: in PyBullet any stiffness
+  there, 1-5 N m/rad, doubled the orientation error at take-off), on the landing stance
+  towards the landing angles (`landing_kp`, `landing_kd`: the landing impedance);
 - flight: joint PD targets: the tucked pose, then from `extend_lead_s` before the
   touchdown a smooth blend to the landing angles (the IK of the reference's landing feet in
   the reference's body frame at touchdown).
@@ -51,6 +53,8 @@ class FlipLegSettings:
     extend_end_s: float = 0.01
     flight_kp: float = 15.0
     flight_kd: float = 0.4
+    takeoff_kp: float = 0.0
+    takeoff_kd: float = 0.1
     landing_kp: float = 5.0
     landing_kd: float = 0.3
 
@@ -60,7 +64,8 @@ class FlipLegSettings:
         if not 0.0 <= self.extend_end_s < self.extend_lead_s:
             raise ConfigError(f'flip extend_lead_s ({self.extend_lead_s}) must exceed '
                               f'extend_end_s ({self.extend_end_s}) >= 0')
-        for name in ('flight_kp', 'flight_kd', 'landing_kp', 'landing_kd'):
+        for name in ('flight_kp', 'flight_kd', 'takeoff_kp', 'takeoff_kd', 'landing_kp',
+                     'landing_kd'):
             if not getattr(self, name) >= 0.0:
                 raise ConfigError(f'flip {name} must be >= 0, got {getattr(self, name)!r}')
 
@@ -133,6 +138,8 @@ class FlipManeuver:
             raise ConfigError('flip reference ends in flight')
         self.t_touchdown_s = float(reference.t[self.k_touchdown])
         self.t_liftoff_s = float(reference.t[flight[0]])
+        self.kinematics = kinematics
+        self.foot_radius_m = float(foot_radius_m)
         self.q_landing = reference_joint_angles(reference, self.k_touchdown, kinematics,
                                                 foot_radius_m)
         self.q_tuck = np.tile(np.asarray(legs.tuck_rad, dtype=float), NUM_LEGS)
@@ -208,11 +215,28 @@ class FlipManeuver:
         s = s * s * (3.0 - 2.0 * s)
         return self.q_tuck + s * (self.q_landing - self.q_tuck)
 
+    def takeoff_targets(self, tau_s: float, p_world: np.ndarray, R_world_body: np.ndarray,
+                        q_rad: np.ndarray) -> np.ndarray:
+        """(12,) joint angles putting each foot-sphere centre on the reference's foot point
+        of tau's row (plus the radius along the ground normal) from the actual body pose; a
+        leg that cannot reach keeps q_rad."""
+        k = min(int(np.floor(max(tau_s, 0.0) / self.reference.dt + 1e-9)),
+                len(self.reference.t) - 1)
+        centres = self.reference.feet[k] + self.foot_radius_m * self.reference.normals_at_row(k)
+        body = (centres - np.asarray(p_world, float)) @ np.asarray(R_world_body, float)
+        q = np.array(q_rad, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
+        reach = self.kinematics.reachable_all(body)
+        if np.any(reach):
+            legs = np.flatnonzero(reach)
+            q[legs] = self.kinematics.ik(body[legs], legs)[0]
+        return q.reshape(-1)
+
     def leg_command(self, tau_s: float, stance: np.ndarray, command: JointCommand,
-                    q_rad: np.ndarray) -> JointCommand:
+                    q_rad: np.ndarray, p_world: np.ndarray,
+                    R_world_body: np.ndarray) -> JointCommand:
         """The leg controller's command with the flip's legs: flight legs get the flight
-        targets (no feed-forward, flight gains); landing stance legs (tau >= touchdown) add
-        the landing impedance towards the landing angles."""
+        targets (no feed-forward, flight gains); stance legs add the take-off or the landing
+        impedance (see the module docstring)."""
         stance = np.asarray(stance, dtype=bool)
         per_joint = np.repeat(stance, JOINTS_PER_LEG)
         effort = np.array(command.effort_nm, dtype=float)
@@ -230,6 +254,10 @@ class FlipManeuver:
         kp[flight], kd[flight] = self.legs.flight_kp, self.legs.flight_kd
         if tau_s >= self.t_touchdown_s:
             q_des[per_joint] = self.q_landing[per_joint]
-            qd_des[per_joint] = 0.0
             kp[per_joint], kd[per_joint] = self.legs.landing_kp, self.legs.landing_kd
+        else:
+            q_des[per_joint] = self.takeoff_targets(tau_s, p_world, R_world_body,
+                                                    q_rad)[per_joint]
+            kp[per_joint], kd[per_joint] = self.legs.takeoff_kp, self.legs.takeoff_kd
+        qd_des[per_joint] = 0.0
         return JointCommand(effort, q_des, qd_des, kp, kd)

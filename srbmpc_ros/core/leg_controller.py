@@ -92,10 +92,12 @@ class LegInputs:
 @dataclass(frozen=True)
 class LegOutput:
     """The joint command, and which legs had a non-finite result that was replaced by joint
-    damping (nonfinite (4,) bool: a bug or a degenerate input, counted by the node)."""
+    damping (nonfinite (4,) bool: a bug or a degenerate input, counted by the node), and which
+    joints' effort was clamped to the torque limit (saturated (12,) bool)."""
 
     command: JointCommand
     nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(NUM_LEGS, dtype=bool))
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(NUM_JOINTS, dtype=bool))
 
 
 class LegController:
@@ -180,6 +182,8 @@ class LegController:
             effort[bad], q_des[bad], qd_des[bad], kp[bad] = 0.0, 0.0, 0.0, 0.0
             q_des[bad] = q.reshape(NUM_LEGS, 3)[bad]
             kd[bad] = max(g.stance_joint_kd, g.swing_joint_kd)
-        effort = np.clip(effort.reshape(-1), -self.torque_limit_nm, self.torque_limit_nm)
+        effort = effort.reshape(-1)
+        saturated = np.abs(effort) > self.torque_limit_nm
+        effort = np.clip(effort, -self.torque_limit_nm, self.torque_limit_nm)
         return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
-                                      kp.reshape(-1), kd.reshape(-1)), bad)
+                                      kp.reshape(-1), kd.reshape(-1)), bad, saturated)

@@ -9,20 +9,30 @@ hands the legs over at lift-off / touchdown, never dropping a stance leg mid-sta
 switch reaches the other nodes through the plan. While the body is far below the commanded
 height (a fall, a crouched start, a collapse while a node was gone) the plan is a stand until
 it is up again.
+The `maneuver` parameter `flip` starts the back flip (core.flip_maneuver) at the next plan:
+plans named `flip` (the reference's contacts from that stamp, t0) and its footholds (the
+ramp feet in stance, the landing feet from the reference's body-relative landing offsets);
+at the reference's end a stand (gait and maneuver parameters set to stand and empty). No
+recovery stand interrupts a flip.
 """
 import time
 
 from geometry_msgs.msg import PoseArray, Twist
+from rclpy.parameter import Parameter
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.flip_maneuver import FlipManeuver
+from ..core.flip_reference import FlipReference
 from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
+from ..core.leg_kinematics import LegKinematics
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..errors import ConfigError
+from ..resources import config_path
 from . import conversions as cv
 from . import parameters
 from .node_base import StackNode, run
@@ -48,7 +58,10 @@ class GaitSchedulerNode(StackNode):
         self._due = None
         self._last = None             # (stamp, plan bytes, footholds bytes)
         self._recovering = False
-        self.counters.update(plans=0, gait_switches=0, recovery_stands=0)
+        self._flip = None              # FlipManeuver, loaded on the first request
+        self._flip_t0 = None           # stamp (ns) of the running flip's first plan
+        self._flip_requested = p['maneuver'] == 'flip'
+        self.counters.update(plans=0, gait_switches=0, recovery_stands=0, flips=0)
         self.rates.expect('published.contact_plan', 1.0 / p['plan_step_s'])
         self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
         self.pub_footholds = self.advertise(PoseArray, 'footholds')
@@ -58,6 +71,15 @@ class GaitSchedulerNode(StackNode):
 
     def on_parameters(self, changes) -> SetParametersResult:
         for change in changes:
+            if change.name == 'maneuver':
+                reason = parameters.check_choice(self.TABLE, 'maneuver', change.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+                if change.value == 'flip' and self._flip_t0 is None:
+                    self._flip_requested = True
+                elif change.value == '' and self._flip_t0 is not None:
+                    self._flip_requested = False     # an abort: stand at the next plan
+                    self._flip_t0 = -1
             if change.name == 'gait':
                 reason = parameters.check_choice(self.TABLE, 'gait', change.value)
                 if reason:
@@ -110,17 +132,48 @@ class GaitSchedulerNode(StackNode):
         if self._last is None:
             self.scheduler.reset(t / cv.NS_PER_S)
         command = self._current_command()
-        self._recover(state, command)
-        out = self.scheduler.update(t / cv.NS_PER_S, SchedulerInputs(
-            state.p_world, state.v_world, state.R_world_body, command, self.ground))
-        plan_bytes = cv.contact_plan_bytes(out.plan)
-        footholds_bytes = cv.footholds_bytes(t, out.footholds_world)
+        flip = self._flip_step(t, state)
+        if flip is not None:
+            plan, footholds = flip
+        else:
+            self._recover(state, command)
+            out = self.scheduler.update(t / cv.NS_PER_S, SchedulerInputs(
+                state.p_world, state.v_world, state.R_world_body, command, self.ground))
+            plan, footholds = out.plan, out.footholds_world
+        plan_bytes = cv.contact_plan_bytes(plan)
+        footholds_bytes = cv.footholds_bytes(t, footholds)
         self._last = (t, plan_bytes, footholds_bytes)
         self._due = t + self.step_ns
         self.count('plans')
         # footholds first: a consumer holding the plan of t has its footholds too
         self.pub_footholds.publish(footholds_bytes)
         self.pub_plan.publish(plan_bytes)
+
+    def _flip_step(self, t: int, state):
+        """The flip's (plan, footholds) at t while it runs, else None (then at its end or
+        abort: a stand from t)."""
+        if self._flip_requested:
+            self._flip_requested = False
+            if self._flip is None:
+                self._flip = FlipManeuver(
+                    FlipReference.load(config_path(self.params['flip_reference'])),
+                    self.robot, LegKinematics.from_robot(self.robot),
+                    float(self.robot.description.get('foot_radius_m', 0.0)))
+            self._flip_t0 = t
+            self._recovering = False
+            self.count('flips')
+        if self._flip_t0 is None:
+            return None
+        tau = (t - self._flip_t0) / cv.NS_PER_S
+        if self._flip_t0 < 0 or self._flip.finished(tau):
+            self._flip_t0 = None
+            self.scheduler.reset(t / cv.NS_PER_S, load_gait('stand'))
+            self.gait_name = 'stand'
+            self.set_parameters([Parameter('gait', value='stand'),
+                                 Parameter('maneuver', value='')])
+            return None
+        return (self._flip.plan(self._flip_t0, t, self.step_ns, self.scheduler.points),
+                self._flip.footholds(tau, state.p_world, state.R_world_body))
 
     def diagnostic_values(self) -> dict:
         return {'gait': self.scheduler.gait.name, 'commanded_gait': self.gait_name,

@@ -10,6 +10,10 @@ stale upstream (GRFs, estimate or plan older than their timeouts) -> the safe be
 joint damping (default; on a robot the drives then need an explicit enable) or, in the
 simulation's wiring, a joint-space hold of the standing angles, so that the stack resumes
 when the inputs come back.
+A plan named `flip` (core.flip_maneuver): stance legs as above (their clamped feed-forward
+counted: flip_saturated_joint_samples of flip_stance_joint_samples), legs in flight joint PD
+targets (tucked, then extended to the landing angles before touchdown), the landing stance
+with a joint PD towards the landing angles on top (the landing impedance).
 """
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -19,12 +23,15 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.flip_maneuver import FLIP_GAIT, FlipClock, FlipManeuver
+from ..core.flip_reference import FlipReference
 from ..core.gait import load_gait
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
 from ..core.leg_kinematics import (LegKinematics, joint_names, joint_table,
                                    nominal_joint_angles)
 from ..core.robot import load_robot
 from ..errors import ConfigError
+from ..resources import config_path
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
@@ -54,9 +61,12 @@ class LegControllerNode(StackNode):
                                          if self.params[name] is not None})
         except (TypeError, ValueError) as err:
             raise ConfigError(f'leg_controller_node: {err}') from err
-        self.controller = LegController(LegKinematics.from_robot(self.robot), gains,
-                                        float(self.robot.description.get('foot_radius_m', 0.0)),
+        self.kinematics = LegKinematics.from_robot(self.robot)
+        self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
+        self.controller = LegController(self.kinematics, gains, self.foot_radius_m,
                                         table.torque_limit_nm)
+        self.flip_clock = FlipClock()
+        self._flip = None               # FlipManeuver, built on the first flip plan
         # show the gains in force (the description's where none was given)
         self.set_parameters([Parameter(name, value=_parameter_value(getattr(gains, name)))
                              for name in GAIN_PARAMETERS if self.params[name] is None])
@@ -90,6 +100,8 @@ class LegControllerNode(StackNode):
     def _swing_height(self, gait_name: str) -> float:
         if self.params['swing_height_m'] > 0.0:
             return self.params['swing_height_m']
+        if gait_name == FLIP_GAIT:       # the flip's legs do not follow a swing curve
+            return 0.06
         if gait_name not in self._gaits:
             try:
                 self._gaits[gait_name] = load_gait(gait_name).swing_height_m
@@ -214,6 +226,9 @@ class LegControllerNode(StackNode):
                 np.where(contact.contact[:, None], grf.forces_world[k], 0.0),
                 self._swing_height(plan.gait)))
             command = out.command
+            self.flip_clock.observe(plan)
+            if self.flip_clock.t0_ns is not None:
+                command = self._flip_command(t, contact.contact, out, joints.q_rad, estimate)
             if out.nonfinite.any():
                 self.count('nonfinite_legs', int(out.nonfinite.sum()))
                 self.warn_throttled('nonfinite', f'non-finite leg command on legs '
@@ -222,6 +237,20 @@ class LegControllerNode(StackNode):
         self._last = (t, data)
         self.count('commands')
         self.pub.publish(data)
+
+
+    def _flip_command(self, t: int, stance, out, q_rad, estimate):
+        """The flip's legs on top of the leg controller's command (core.flip_maneuver)."""
+        if self._flip is None:
+            self._flip = FlipManeuver(
+                FlipReference.load(config_path(self.params['flip_reference'])), self.robot,
+                self.kinematics, self.foot_radius_m)
+        stance_joints = np.repeat(np.asarray(stance, dtype=bool), 3)
+        self.count('flip_commands')
+        self.count('flip_stance_joint_samples', int(stance_joints.sum()))
+        self.count('flip_saturated_joint_samples', int((out.saturated & stance_joints).sum()))
+        return self._flip.leg_command(self.flip_clock.tau(t), stance, out.command, q_rad,
+                                      estimate.p_world, estimate.R_world_body)
 
 
 def main(args=None) -> int:

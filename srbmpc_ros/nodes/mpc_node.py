@@ -14,6 +14,10 @@ estimate and the joint states and plan for it; realtime: the newest joint states
 A missing or stale plan or estimate gives a safe stance: m g / 4 upwards on every foot.
 In one process with realtime mode, bringup spins this node in its own thread, so a tick
 never blocks the leg loop.
+A plan named `flip` (core.flip_maneuver) runs core.trajectory_mpc.TrajectoryMpc on the
+flip reference instead (its step 5 ms and horizon 3, weights `flip`, the ramp's contact
+normals, reference time from the first flip plan's stamp; flight ticks call no QP: -1);
+the next plan of a gait restarts the gait MPC's reference from the estimate.
 """
 import time
 from dataclasses import replace
@@ -29,6 +33,9 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..core import so3
+from ..core.flip_maneuver import FLIP_MPC_DT_S, FlipClock, flip_mpc_settings
+from ..core.flip_reference import FlipReference
+from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.ground_plane import GroundPlaneEstimator
 from ..core.leg_kinematics import LegKinematics, joint_names
@@ -37,9 +44,11 @@ from ..core.mpc import MpcSettings
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..core.srb_dynamics import RigidBodyState
+from ..core.trajectory_mpc import TrajectoryMpc
 from ..core.weights import load_weights, weights_with_overrides
 from .markers import predicted_path, tick_markers
 from ..errors import ConfigError
+from ..resources import config_path
 from . import conversions as cv
 from . import parameters
 from .lockstep import PeriodicInput
@@ -72,6 +81,8 @@ class MpcNode(StackNode):
         except (TypeError, ValueError) as err:
             raise ConfigError(f'mpc_node: {err}') from err
         self.ground = None                # GroundPlaneEstimator, from the first feet
+        self.flip_clock = FlipClock()
+        self._flip_mpc = None             # TrajectoryMpc of the flip, built on its first plan
         self._footholds = {}
         self.codec = cv.JointCodec(self.names)
         self.command = Command(height_m=self._height())
@@ -124,7 +135,9 @@ class MpcNode(StackNode):
 
     @property
     def step_ns(self) -> int:
-        """The MPC step = the tick period (the current gait's unless fixed)."""
+        """The MPC step = the tick period (the current gait's unless fixed; the flip's)."""
+        if self.flip_clock.t0_ns is not None:
+            return cv.seconds_to_ns(FLIP_MPC_DT_S)
         return cv.seconds_to_ns(self.core.dt_s)
 
     def _show_weights(self) -> None:
@@ -302,6 +315,9 @@ class MpcNode(StackNode):
             self._reset = True
         feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
             estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
+        flip = self._flip_tick(t_ns, state, feet, plan)
+        if flip is not None:
+            return flip
         contact = plan.at(t_ns).contact if t_ns < plan.t_ns + plan.horizon_ns \
             else plan.stance[-1]
         if self.ground is None:
@@ -336,13 +352,54 @@ class MpcNode(StackNode):
             self.count('no_qp_ticks')
         return out
 
+    def _flip_tick(self, t_ns: int, state: RigidBodyState, feet: np.ndarray, plan):
+        """The flip's MPC tick while the plan names the flip (its output), else None; the
+        first gait plan after a flip restarts the gait MPC and the ground plane."""
+        running = self.flip_clock.t0_ns is not None
+        self.flip_clock.observe(plan)
+        if self.flip_clock.t0_ns is None:
+            if running:
+                self.core.reset(t_ns / cv.NS_PER_S, state)
+                self.ground = None
+                self.rates.expect('published.grf', 1.0 / self.core.dt_s)
+            return None
+        if self._flip_mpc is None:
+            p = self.params
+            reference = FlipReference.load(config_path(p['flip_reference']))
+            self._flip_mpc = TrajectoryMpc(
+                self.robot, reference, load_weights('flip'),
+                flip_mpc_settings(reference, self.robot, p['formulation'], p['solver']),
+                Ground(reference.alpha_rad, reference.mu))
+        if not running:
+            self._flip_mpc.reset(0.0, state)
+            self.rates.expect('published.grf', 1.0 / FLIP_MPC_DT_S)
+        # contact points: the sphere centre less the radius along the ground's normal
+        ground = self._flip_mpc.ground
+        centres = feet + [0.0, 0.0, self.foot_radius_m]
+        contacts = np.array([c - self.foot_radius_m * ground.normal(c[0]) for c in centres])
+        started = time.perf_counter()
+        out = self._flip_mpc.update(self.flip_clock.tau(t_ns), state, contacts)
+        if time.perf_counter() - started > FLIP_MPC_DT_S:
+            self.count('overtime_ticks')
+        self.last_output = out
+        self.count('ticks')
+        self.count('flip_ticks')
+        if out.mpc.failed:
+            self.count('qp_failures')
+        elif out.mpc.solved:
+            self.count('qp_solved')
+        else:
+            self.count('no_qp_ticks')
+        return out
+
     def _publish_status(self, t_ns: int, plan, out) -> None:
         """Per tick, stamped with the tick, about THIS tick: qp_status 0 solved, 1/2 a
         fallback after a failed solve, -1 no QP (no stance foot in the horizon), 'none' on a
         safe stance (no MPC ran: solve_ms 0, iterations 0)."""
         values = {'safe_stance': out is None,
                   'plan_stamp_ns': -1 if plan is None else plan.t_ns,
-                  'gait': self.core.gait.name, 'tick_period_ms': self.step_ns / 1e6}
+                  'gait': 'flip' if self.flip_clock.t0_ns is not None else self.core.gait.name,
+                  'tick_period_ms': self.step_ns / 1e6}
         if out is None:
             values.update(qp_status='none', solve_ms='0.000', iterations=0)
             level, message = DiagnosticStatus.WARN, 'safe stance'

@@ -94,6 +94,9 @@ MODE = Param('mode', STRING, 'lockstep', 'lockstep: step t is computed from the 
              'inputs, paced by their arrival, judged stale on their stamps', choices=MODES)
 DIAGNOSTICS = Param('diagnostics_period_s', DOUBLE, 1.0, 'diagnostics period (wall s)',
                     (0.05, 60.0))
+FLIP_REFERENCE = Param('flip_reference', STRING, 'flip/flip_twist_45.csv', 'back flip '
+                       'reference CSV under config/ (its metadata YAML beside it): the ramp,'
+                       ' the initial state and the trajectory of the flip maneuver')
 
 SIM = (
     ROBOT, MODE, DIAGNOSTICS,
@@ -122,7 +125,10 @@ SIM = (
           'published', (0.0, 0.5)),
     Param('slope_rad', DOUBLE, 0.0, 'ground slope about the world y axis (rad)', (-0.4, 0.4)),
     Param('friction', DOUBLE, 0.8, 'foot-ground friction coefficient', (0.05, 3.0)),
-    Param('start', STRING, 'stand', 'initial pose', choices=('stand', 'crouch')),
+    Param('start', STRING, 'stand', "initial pose; flip: the flip reference's ramp in the "
+          "world and the robot at rest on it in the reference's initial state",
+          choices=('stand', 'crouch', 'flip')),
+    FLIP_REFERENCE,
     Param('crouch_height_fraction', DOUBLE, 0.5, 'crouch start: body height / nominal',
           (0.3, 1.0)),
     Param('seed', INTEGER, 0, 'sensor noise seed', (0, 2 ** 31 - 1)),
@@ -155,6 +161,10 @@ ESTIMATOR = (
     Param('imu_rate_hz', DOUBLE, 500.0, 'nominal IMU rate (for counting gaps)', (1.0, 10000.0)),
     Param('imu_timeout_s', DOUBLE, 0.02, 'the newest IMU sample may be this much older than a '
           'joint state (s); else no estimate (counted)', (0.001, 1.0), read_only=False),
+    Param('source', STRING, 'fusion', "fusion: IMU + encoders; ground_truth: the simulator's "
+          'ground_truth/odom republished at each joint_states stamp (evaluation only: it '
+          'separates estimation from control; needs ground_truth_rate_hz = '
+          'joint_state_rate_hz)', choices=('fusion', 'ground_truth')),
 )
 
 SCHEDULER = (
@@ -167,6 +177,10 @@ SCHEDULER = (
     Param('slope_rad', DOUBLE, 0.0, 'ground slope for the footholds (rad)', (-0.4, 0.4)),
     Param('cmd_vel_timeout_s', DOUBLE, 0.0, 'cmd_vel age (wall s, judged on arrival) before it'
           ' falls back to zero; 0: hold the last', (0.0, 3600.0), read_only=False),
+    Param('maneuver', STRING, '', 'flip: the back flip (core.flip_maneuver) from the next '
+          'plan, then a stand (the parameter goes back to empty)', read_only=False,
+          choices=('', 'flip')),
+    FLIP_REFERENCE,
     Param('recovery_height_fraction', DOUBLE, 0.7, 'below this fraction of the commanded '
           'height (above the ground) the plan is a stand until the body is up again; 0: off',
           (0.0, 1.0), read_only=False),
@@ -195,6 +209,7 @@ MPC = (
           'clock) before a safe stance', (0.001, 10.0), read_only=False),
     Param('plan_timeout_s', DOUBLE, 0.1, 'contact plan age (s, against the estimate stamp) '
           'before a safe stance', (0.001, 10.0), read_only=False),
+    FLIP_REFERENCE,
     # None: filled with the weights in force; a value you set persists across gait switches
     # until you set it back to empty ([])
     *(Param(f'weights.{stage}.{term}', DOUBLES, None, f'{stage} weight of {term} (3 values); '
@@ -212,6 +227,7 @@ LEG_CONTROLLER = (
           'stamp) before the legs damp', (0.001, 10.0), read_only=False),
     Param('plan_timeout_s', DOUBLE, 0.1, 'plan age (s, against the joint state stamp) before '
           'the legs damp', (0.001, 10.0), read_only=False),
+    FLIP_REFERENCE,
     Param('safe_behavior', STRING, 'damp', 'what the legs do while the estimate, plan or GRFs '
           'are missing or stale: damp (joint damping: the robot sinks; a robot then needs an '
           'explicit enable), hold (joint PD to the standing angles: the stack resumes when '

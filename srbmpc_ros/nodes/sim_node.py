@@ -25,9 +25,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.flip_reference import FlipReference
 from ..core.joint_command import JointCommand
 from ..core.leg_kinematics import NUM_JOINTS
 from ..errors import ConfigError
+from ..resources import config_path
+from ..sim.flip_world import reset_for_flip
 from ..sim.pybullet_world import ImuNoise, PyBulletWorld
 from ..sim.sensor_model import SensorStream, StreamSettings
 from . import conversions as cv
@@ -70,6 +73,9 @@ class SimNode(StackNode):
                                    friction=p['friction'], seed=p['seed'], imu_noise=noise)
         if p['start'] == 'crouch':
             self.world.reset_crouched(p['crouch_height_fraction'])
+        elif p['start'] == 'flip':
+            reset_for_flip(self.world, FlipReference.load(config_path(p['flip_reference'])),
+                           p['friction'])
         self.names = list(self.world.joints.names)
         self.codec = cv.JointCodec(self.names)
         self.dt_ns = cv.seconds_to_ns(dt)

@@ -9,6 +9,9 @@ rates and latencies: the filter propagates on the IMU samples and corrects with 
 kinematics at each joint-state stamp (late, out-of-order and missing samples are counted).
 Lock-step: the estimate for t waits for an IMU sample at or after t and the newest plan
 stamped before t; realtime: it is computed as soon as the joint state arrives.
+source ground_truth (evaluation only, e.g. the flip in PyBullet): no filter; the estimate of
+each joint_states stamp is the simulator's ground_truth/odom of that stamp (lock-step waits
+for it; realtime takes the newest one up to the stamp), re-stamped.
 """
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -40,6 +43,10 @@ class StateEstimatorNode(StackNode):
         self._last = None                  # (stamp, estimate bytes)
         self.counters.update(estimates=0)
         self.pub = self.advertise(Odometry, 'state_estimate')
+        self._truth = None                 # source ground_truth: stamp ns -> BodyState
+        if p['source'] == 'ground_truth':
+            self._truth = {}
+            self.subscribe(Odometry, 'ground_truth/odom', self.on_truth)
         self.subscribe(JointState, 'joint_states', self.on_joints, 'sensor')
         self.subscribe(Imu, 'imu/data', self.on_imu, 'sensor')
         self.subscribe(JointTrajectory, 'contact_plan', self.on_plan)
@@ -62,6 +69,14 @@ class StateEstimatorNode(StackNode):
     # ---- inputs --------------------------------------------------------------------------
     def on_imu(self, data: bytes) -> None:
         self.fusion.add_imu(cv.imu_from_bytes(data))
+        if self.lockstep:
+            self.process()
+
+    def on_truth(self, data: bytes) -> None:
+        truth = cv.odometry_from_bytes(data)
+        self._truth[truth.t_ns] = truth
+        if len(self._truth) > 200:
+            del self._truth[min(self._truth)]
         if self.lockstep:
             self.process()
 
@@ -94,7 +109,10 @@ class StateEstimatorNode(StackNode):
         while self._joints:
             state = self._joints[0]
             self.plans.start(state.t_ns)
-            if not self.fusion.has_imu_at_or_after(state.t_ns / cv.NS_PER_S):
+            if self._truth is not None:
+                if state.t_ns not in self._truth:
+                    return
+            elif not self.fusion.has_imu_at_or_after(state.t_ns / cv.NS_PER_S):
                 return
             if not self.plans.ready(state.t_ns):
                 if not force:
@@ -121,6 +139,9 @@ class StateEstimatorNode(StackNode):
 
     def _estimate(self, state) -> None:
         t_ns = state.t_ns
+        if self._truth is not None:
+            self._publish_truth(t_ns)
+            return
         estimate = self.fusion.add_joints(t_ns / cv.NS_PER_S, state.q_rad, state.qd_radps,
                                           self._contact(t_ns))
         if estimate is None:
@@ -128,6 +149,18 @@ class StateEstimatorNode(StackNode):
         data = cv.odometry_bytes(t_ns, estimate.p_world, estimate.quat_xyzw, estimate.v_world,
                                  estimate.w_body, estimate.position_std_m,
                                  estimate.velocity_std_mps, R_world_body=estimate.R_world_body)
+        self._last = (t_ns, data)
+        self.count('estimates')
+        self.pub.publish(data)
+
+    def _publish_truth(self, t_ns: int) -> None:
+        stamps = [s for s in self._truth if s <= t_ns]
+        if not stamps:
+            self.count('no_ground_truth')
+            return
+        truth = self._truth[max(stamps)]
+        data = cv.odometry_bytes(t_ns, truth.p_world, truth.quat_xyzw, truth.v_world,
+                                 truth.w_body, R_world_body=truth.R_world_body)
         self._last = (t_ns, data)
         self.count('estimates')
         self.pub.publish(data)

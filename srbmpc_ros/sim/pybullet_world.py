@@ -181,6 +181,7 @@ class PyBulletWorld:
                                [0.0, 0.0, 0.0], plane_orientation)
         self._pb('changeDynamics', self._plane, -1, lateralFriction=friction,
                  restitution=0.0)
+        self._grounds = [self._plane]      # every static body the feet may stand on
         self._body = self._pb('loadURDF', str(path), [0.0, 0.0, 1.0],
                               flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
         by_name = {}
@@ -280,6 +281,29 @@ class PyBulletWorld:
         self._refresh()
         self._v_previous = self._v_world.copy()
         self._draw_imu_noise()
+
+    def add_ramp(self, slope_rad: float, friction: float, length_m: float = 1.0,
+                 width_m: float = 1.0, thickness_m: float = 0.1) -> int:
+        """A static ramp (a box) whose top face is the plane z = x tan(slope) for
+        0 <= x <= length cos(slope), its lower edge on the line x = 0, z = 0 (the flat plane
+        stays for x < 0: core.flip_reference's geometry). Returns its body id."""
+        if not 0.0 < slope_rad < 0.5 * np.pi or not friction > 0.0:
+            raise ConfigError(f'ramp needs a slope in (0, 90) deg and friction > 0, got '
+                              f'{np.degrees(slope_rad)} deg, {friction}')
+        tangent = np.array([np.cos(slope_rad), 0.0, np.sin(slope_rad)])
+        normal = np.array([-np.sin(slope_rad), 0.0, np.cos(slope_rad)])
+        half = [0.5 * length_m, 0.5 * width_m, 0.5 * thickness_m]
+        shape = self._pb('createCollisionShape', pybullet.GEOM_BOX, halfExtents=half)
+        visual = self._pb('createVisualShape', pybullet.GEOM_BOX, halfExtents=half,
+                          rgbaColor=[0.6, 0.6, 0.65, 1.0])
+        centre = 0.5 * length_m * tangent - 0.5 * thickness_m * normal
+        ramp = self._pb('createMultiBody', baseMass=0.0, baseCollisionShapeIndex=shape,
+                        baseVisualShapeIndex=visual, basePosition=centre.tolist(),
+                        baseOrientation=pybullet.getQuaternionFromEuler([0.0, -slope_rad,
+                                                                         0.0]))
+        self._pb('changeDynamics', ramp, -1, lateralFriction=float(friction), restitution=0.0)
+        self._grounds.append(ramp)
+        return ramp
 
     def reset_crouched(self, height_fraction: float = 0.5) -> None:
         """Reset level and at rest with the body at height_fraction x the nominal height,
@@ -409,8 +433,8 @@ class PyBulletWorld:
         in_contact = np.zeros(NUM_LEGS, dtype=bool)
         forces = np.zeros((NUM_LEGS, 3))
         for i, foot in enumerate(self._foot_ids):
-            points = self._pb('getContactPoints', bodyA=self._body, bodyB=self._plane,
-                              linkIndexA=foot)
+            points = [point for ground in self._grounds for point in self._pb(
+                'getContactPoints', bodyA=self._body, bodyB=ground, linkIndexA=foot)]
             for point in points:
                 # The normal on B (the plane) points towards A (the foot); PyBullet reports
                 # the friction along its directions as acting on B, so A gets the opposite.
