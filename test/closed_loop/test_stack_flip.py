@@ -91,7 +91,7 @@ def test_flip_takes_off_the_ramp_through_the_nodes():
 
 
 @pytest.mark.xfail(strict=True, reason='does not land yet: at mu 0.8 the feet slip on the '
-                   'ramp (take-off speed 1.4 of 2.3 m/s), 25 deg orientation error at '
+                   'ramp (take-off speed 1.6 of 2.5 m/s), 25 deg orientation error at '
                    'take-off grows in flight; max |pitch| 69 deg, touchdown error 103 deg, '
                    'tilt 58 deg at 1 s')
 def test_flip_lands_upright():
