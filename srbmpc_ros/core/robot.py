@@ -126,6 +126,28 @@ def robot_file(name_or_path: str) -> Path:
 
 
 def load_robot(name_or_path: str = DEFAULT_ROBOT) -> RobotModel:
-    """Load and validate a robot description by name or YAML path."""
+    """Load and validate a robot description by name or YAML path. A description with
+    `extends: <robot>` is that robot's description with its own keys on top (mappings
+    merged key by key, e.g. one joint's torque limit; anything else replaced)."""
     path = robot_file(name_or_path)
-    return robot_from_dict(load_yaml(path, 'robot description'), str(path))
+    return robot_from_dict(_resolved(path, ()), str(path))
+
+
+def _resolved(path: Path, seen: tuple) -> dict:
+    if path in seen:
+        raise ConfigError(f'robot description {path}: `extends` loops through {list(seen)}')
+    data = load_yaml(path, 'robot description')
+    base = data.pop('extends', None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ConfigError(f'{path}: extends must be a robot name or path, got {base!r}')
+    return _merged(_resolved(robot_file(base), seen + (path,)), data)
+
+
+def _merged(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for key, value in top.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and \
+            isinstance(out.get(key), dict) else value
+    return out

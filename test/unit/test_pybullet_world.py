@@ -309,3 +309,18 @@ def test_invalid_arguments_raise_config_error():
         PyBulletWorld('panther', dt_s=0.0)
     with pytest.raises(ConfigError):
         PyBulletWorld('no_such_robot')
+
+
+def test_pybullet_enforces_the_robot_descriptions_joint_ranges():
+    """The ranges come from config/robots/<robot>.yaml, not the URDF: panther's ab/ad stops
+    at 0.7 rad, panther_flip's (the same URDF) at 1.8 rad, under a constant torque."""
+    reached = {}
+    for name, torque in (('panther', 8.0), ('panther_flip', 35.0)):
+        with PyBulletWorld(name, imu_noise=ImuNoise.perfect()) as world:
+            command = JointCommand(np.r_[torque, np.zeros(11)], np.zeros(12), np.zeros(12),
+                                   np.zeros(12), np.zeros(12))
+            for _ in range(1500):
+                world.step(command)
+            reached[name] = float(world.joint_state().q_rad[0])
+    assert reached['panther'] == pytest.approx(0.7, abs=0.02)
+    assert reached['panther_flip'] == pytest.approx(1.8, abs=0.02)
