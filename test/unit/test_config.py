@@ -86,3 +86,18 @@ def test_scenario_errors_name_the_key():
         scenario_from_dict({**base, 'speed': 1})
     with pytest.raises(ConfigError, match='keyframe times must increase'):
         scenario_from_dict({**base, 'command': [{'t': 1.0}, {'t': 0.5}]})
+
+
+def test_a_robot_that_extends_another_differs_only_where_it_says(tmp_path):
+    from srbmpc_ros.core.robot import load_robot
+    from srbmpc_ros.errors import ConfigError
+    base, variant = load_robot('panther'), load_robot('panther_flip')
+    assert variant.name == 'panther_flip' and variant.mass_kg == base.mass_kg
+    b, v = base.description['joints'], variant.description['joints']
+    assert v['FL_hip_abad']['upper_rad'] == 1.8 and v['FL_hip_abad']['torque_limit_nm'] == 35.0
+    assert v['FL_hip_abad']['command_kp'] == b['FL_hip_abad']['command_kp']   # merged
+    assert v['FL_knee']['lower_rad'] == b['FL_knee']['lower_rad']
+    loop = tmp_path / 'loop.yaml'
+    loop.write_text(f'extends: {loop}\nname: loop\n')
+    with pytest.raises(ConfigError, match='loops'):
+        load_robot(str(loop))
