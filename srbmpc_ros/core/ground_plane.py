@@ -47,6 +47,15 @@ class GroundPlane:
         return np.array([point[0], point[1], self.height_at(point[0], point[1])])
 
 
+def contact_points_world(p_world: np.ndarray, R_world_body: np.ndarray,
+                         feet_body: np.ndarray, foot_radius_m: float) -> np.ndarray:
+    """(4, 3) world points where the feet touch the ground: the foot-sphere centres
+    feet_body (4, 3) (body frame, from the leg kinematics, m) placed with the body pose
+    (p_world m, R_world_body world <- body), lowered by the foot radius (m)."""
+    return np.asarray(p_world, float) + np.asarray(feet_body, float) @ \
+        np.asarray(R_world_body, float).T - np.array([0.0, 0.0, float(foot_radius_m)])
+
+
 def fit_plane(points_world: np.ndarray) -> GroundPlane:
     """Least-squares plane z = a + b x + c y through (K, 3) points (K >= 1), about their
     centroid. With the points nearly on a line the gradient across it is set to zero."""

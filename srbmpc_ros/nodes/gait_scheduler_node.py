@@ -3,23 +3,30 @@
 
 Ticks on state estimates: at the first estimate stamped at or after the due time it
 publishes the contact plan (the gait sampled every plan_step_s over plan_horizon_s, naming
-the gait) and the footholds (each leg's next touchdown about its shoulder), both stamped
-with the estimate's stamp. The `gait` parameter switches the gait at run time (the scheduler
-hands the legs over at lift-off / touchdown, never dropping a stance leg mid-stance); the
-switch reaches the other nodes through the plan. While the body is far below the commanded
-height (a fall, a crouched start, a collapse while a node was gone) the plan is a stand until
-it is up again.
+the gait) and the footholds (each leg's next touchdown about its shoulder, on the ground),
+both stamped with the estimate's stamp. Nothing tells it the ground: like mpc_node it fits
+the plane through the feet's last contact points (core.ground_plane; the feet from the
+estimate and the joint states at or before the estimate's stamp, the contact from its own
+last plan), so the footholds' heights follow a slope.
+The `gait` parameter switches the gait at run time (the scheduler hands the legs over at
+lift-off / touchdown, never dropping a stance leg mid-stance); the switch reaches the other
+nodes through the plan. While the body is far below the commanded height above that ground
+(a fall, a crouched start, a collapse while a node was gone) the plan is a stand until it is
+up again.
 """
 import time
 
+import numpy as np
 from geometry_msgs.msg import PoseArray, Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
+from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
+from ..core.leg_kinematics import LegKinematics, joint_names
 from ..core.reference import Command
 from ..core.robot import load_robot
 from ..errors import ConfigError
@@ -38,7 +45,11 @@ class GaitSchedulerNode(StackNode):
         super().__init__('gait_scheduler_node', **kwargs)
         p = self.params
         self.robot = load_robot(p['robot'])
-        self.ground = Ground(p['slope_rad'])
+        self.kinematics = LegKinematics.from_robot(self.robot)
+        self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
+        self.codec = cv.JointCodec(joint_names())
+        self.ground = None            # GroundPlaneEstimator, from the first feet
+        self._joints = {}             # stamp ns -> joint_states bytes (decoded at a tick)
         self.gait_name = p['gait']
         self.scheduler = GaitScheduler(self.robot, load_gait(p['gait']), p['plan_step_s'],
                                        p['plan_horizon_s'])
@@ -48,10 +59,12 @@ class GaitSchedulerNode(StackNode):
         self._due = None
         self._last = None             # (stamp, plan bytes, footholds bytes)
         self._recovering = False
+        self._plan = None             # the last plan (which feet are down now)
         self.counters.update(plans=0, gait_switches=0, recovery_stands=0)
         self.rates.expect('published.contact_plan', 1.0 / p['plan_step_s'])
         self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
         self.pub_footholds = self.advertise(PoseArray, 'footholds')
+        self.subscribe(JointState, 'joint_states', self.on_joints, 'sensor')
         self.subscribe(Odometry, 'state_estimate', self.on_estimate)
         self.subscribe(Twist, 'cmd_vel', self.on_cmd_vel, raw=False)
         self.add_on_set_parameters_callback(self.on_parameters)
@@ -87,7 +100,7 @@ class GaitSchedulerNode(StackNode):
         """Stand while the body is far below the commanded height; back to the commanded
         gait once it is nearly up (RECOVERED)."""
         fraction = self.params['recovery_height_fraction']
-        height = state.p_world[2] - self.ground.height(state.p_world[0])
+        height = state.p_world[2] - self.ground.plane.height_at(*state.p_world[:2])
         if fraction > 0.0 and not self._recovering and height < fraction * command.height_m:
             self._recovering = True
             self.count('recovery_stands')
@@ -109,10 +122,12 @@ class GaitSchedulerNode(StackNode):
         state = cv.odometry_from_bytes(data)
         if self._last is None:
             self.scheduler.reset(t / cv.NS_PER_S)
+        self._update_ground(t, state)
         command = self._current_command()
         self._recover(state, command)
         out = self.scheduler.update(t / cv.NS_PER_S, SchedulerInputs(
-            state.p_world, state.v_world, state.R_world_body, command, self.ground))
+            state.p_world, state.v_world, state.R_world_body, command, self.ground.plane))
+        self._plan = out.plan
         plan_bytes = cv.contact_plan_bytes(out.plan)
         footholds_bytes = cv.footholds_bytes(t, out.footholds_world)
         self._last = (t, plan_bytes, footholds_bytes)
@@ -121,6 +136,35 @@ class GaitSchedulerNode(StackNode):
         # footholds first: a consumer holding the plan of t has its footholds too
         self.pub_footholds.publish(footholds_bytes)
         self.pub_plan.publish(plan_bytes)
+
+    def on_joints(self, data: bytes) -> None:
+        self._joints[cv.stamp_of(data)] = data
+        if len(self._joints) > 20:
+            del self._joints[min(self._joints)]
+
+    def _update_ground(self, t: int, state) -> None:
+        """The ground plane through the feet's last contact points (the joint states at or
+        before t; none yet: the plane so far, flat through the estimate's feet at first)."""
+        stamps = [s for s in self._joints if s <= t]
+        if not stamps:
+            self.count('no_joint_states')
+            if self.ground is None:
+                self.ground = GroundPlaneEstimator(np.column_stack(
+                    [np.zeros((4, 2)), np.full(4, state.p_world[2]
+                                               - self.robot.nominal_height_m)]))
+            return
+        joints = self.codec.state_from_bytes(self._joints[max(stamps)])
+        self._joints = {s: v for s, v in self._joints.items() if s >= max(stamps)}
+        feet = contact_points_world(state.p_world, state.R_world_body,
+                                    self.kinematics.foot_positions(joints.q_rad),
+                                    self.foot_radius_m)
+        if self.ground is None:
+            self.ground = GroundPlaneEstimator(feet)
+            return
+        plan = self._plan
+        contact = plan.at(t).contact if plan is not None and t < plan.t_ns + plan.horizon_ns \
+            else np.ones(4, dtype=bool)
+        self.ground.update(t / cv.NS_PER_S, feet, contact)
 
     def diagnostic_values(self) -> dict:
         return {'gait': self.scheduler.gait.name, 'commanded_gait': self.gait_name,

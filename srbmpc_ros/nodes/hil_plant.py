@@ -47,10 +47,11 @@ from .node_base import CLOCK_QOS, RELIABLE, StackNode
 P = parameters.Param
 #: sim_node's rows that mean the same here, plus the plant's own.
 _SIM_ROWS = ('robot', 'physics_dt_s', 'ground_truth_rate_hz', 'slope_rad', 'friction',
-             'start', 'crouch_height_fraction', 'seed', 'imu_orientation_noise_deg',
-             'imu_gyro_noise_radps', 'imu_accel_noise_mps2', 'imu_orientation_bias_deg',
-             'imu_gyro_bias_radps', 'imu_accel_bias_mps2', 'lockstep_timeout_s',
-             'startup_timeout_s', 'resend_period_s', 'stop_after_s', 'diagnostics_period_s')
+             'start', 'crouch_height_fraction', 'start_roll_rad', 'seed',
+             'imu_orientation_noise_deg', 'imu_gyro_noise_radps', 'imu_accel_noise_mps2',
+             'imu_orientation_bias_deg', 'imu_gyro_bias_radps', 'imu_accel_bias_mps2',
+             'lockstep_timeout_s', 'startup_timeout_s', 'resend_period_s', 'stop_after_s',
+             'diagnostics_period_s')
 TABLE = (*[row for row in parameters.SIM if row.name in _SIM_ROWS],
          P('preroll_cycles', parameters.INTEGER, 40, 'CAN cycles before t = 0 (physics frozen) '
            'in which the drives are brought to operation enabled', (10, 10000)),
@@ -85,8 +86,7 @@ class HilPlantNode(StackNode):
                          tuple(p['imu_gyro_bias_radps']), tuple(p['imu_accel_bias_mps2']))
         self.world = PyBulletWorld(p['robot'], dt_s=p['physics_dt_s'], slope_rad=p['slope_rad'],
                                    friction=p['friction'], seed=p['seed'], imu_noise=noise)
-        if p['start'] == 'crouch':
-            self.world.reset_crouched(p['crouch_height_fraction'])
+        self.world.reset_start(p['start'], p['crouch_height_fraction'], p['start_roll_rad'])
         self.names = list(self.world.joints.names)
         self.dt_ns = cv.seconds_to_ns(p['physics_dt_s'])
         self.truth_steps = max(1, int(round(1.0 / (p['ground_truth_rate_hz']

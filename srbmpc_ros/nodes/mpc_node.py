@@ -30,7 +30,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ..core import so3
 from ..core.gait import load_gait
-from ..core.ground_plane import GroundPlaneEstimator
+from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
 from ..core.leg_kinematics import LegKinematics, joint_names
 from ..core.locomotion import GaitMpc, GaitMpcConfig, LocomotionInputs
 from ..core.mpc import MpcSettings
@@ -300,8 +300,9 @@ class MpcNode(StackNode):
         if not self._reset:
             self.core.reset(t_ns / cv.NS_PER_S, state)
             self._reset = True
-        feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
-            estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
+        feet = contact_points_world(estimate.p_world, estimate.R_world_body,
+                                    self.kinematics.foot_positions(joints.q_rad),
+                                    self.foot_radius_m)
         contact = plan.at(t_ns).contact if t_ns < plan.t_ns + plan.horizon_ns \
             else plan.stance[-1]
         if self.ground is None:

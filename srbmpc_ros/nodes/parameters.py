@@ -122,9 +122,13 @@ SIM = (
           'published', (0.0, 0.5)),
     Param('slope_rad', DOUBLE, 0.0, 'ground slope about the world y axis (rad)', (-0.4, 0.4)),
     Param('friction', DOUBLE, 0.8, 'foot-ground friction coefficient', (0.05, 3.0)),
-    Param('start', STRING, 'stand', 'initial pose', choices=('stand', 'crouch')),
+    Param('start', STRING, 'stand', 'initial pose, standing on the ground at the origin '
+          '(stand: nominal height; crouch: lowered; rolled: rolled by start_roll_rad with the '
+          'feet on the ground below the shoulders)', choices=('stand', 'crouch', 'rolled')),
     Param('crouch_height_fraction', DOUBLE, 0.5, 'crouch start: body height / nominal',
           (0.3, 1.0)),
+    Param('start_roll_rad', DOUBLE, 0.4363, 'rolled start: roll about the body x axis (rad)',
+          (-1.0, 1.0)),
     Param('seed', INTEGER, 0, 'sensor noise seed', (0, 2 ** 31 - 1)),
     Param('imu_orientation_noise_deg', DOUBLE, 0.5, 'AHRS orientation noise, 1 sigma per axis'
           ' (deg)', (0.0, 20.0)),
@@ -164,7 +168,6 @@ SCHEDULER = (
     Param('plan_step_s', DOUBLE, 0.02, 'contact plan sample step = its publication period (s)',
           (0.001, 0.1)),
     Param('plan_horizon_s', DOUBLE, 0.3, 'contact plan length (s)', (0.05, 5.0)),
-    Param('slope_rad', DOUBLE, 0.0, 'ground slope for the footholds (rad)', (-0.4, 0.4)),
     Param('cmd_vel_timeout_s', DOUBLE, 0.0, 'cmd_vel age (wall s, judged on arrival) before it'
           ' falls back to zero; 0: hold the last', (0.0, 3600.0), read_only=False),
     Param('recovery_height_fraction', DOUBLE, 0.7, 'below this fraction of the commanded '

@@ -68,8 +68,7 @@ class SimNode(StackNode):
                               'joint_state_rate_hz')
         self.world = PyBulletWorld(p['robot'], gui=p['gui'], dt_s=dt, slope_rad=p['slope_rad'],
                                    friction=p['friction'], seed=p['seed'], imu_noise=noise)
-        if p['start'] == 'crouch':
-            self.world.reset_crouched(p['crouch_height_fraction'])
+        self.world.reset_start(p['start'], p['crouch_height_fraction'], p['start_roll_rad'])
         self.names = list(self.world.joints.names)
         self.codec = cv.JointCodec(self.names)
         self.dt_ns = cv.seconds_to_ns(dt)

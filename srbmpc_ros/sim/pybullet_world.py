@@ -20,6 +20,7 @@ import pybullet_data
 
 from ..core import so3
 from ..core.joint_command import JointCommand, command_torque
+from ..core.footholds import shoulders_body
 from ..core.leg_kinematics import (NUM_JOINTS, LegKinematics, joint_table,
                                    nominal_joint_angles)
 from ..core.legs import LEGS, NUM_LEGS
@@ -29,6 +30,8 @@ from ..errors import ConfigError, MessageError
 from ..resources import share_dir
 
 PYBULLET_DATA_SCHEME = 'pybullet_data://'
+#: the start poses of PyBulletWorld.reset_start
+STARTS = ('stand', 'crouch', 'rolled')
 
 
 @dataclass(frozen=True)
@@ -128,8 +131,9 @@ class PyBulletWorld:
     """A robot in PyBullet, stepped at dt_s with torques from the joint command law.
 
     robot: a RobotModel or a robot name / YAML path. slope_rad tilts the ground about the world
-    y axis (uphill towards +x). friction: the foot-ground Coulomb coefficient (PyBullet
-    multiplies the two bodies' coefficients; the feet get 1.0, the plane `friction`).
+    y axis through the origin (uphill towards +x; R_world_ground its axes). friction: the
+    foot-ground Coulomb coefficient (PyBullet multiplies the two bodies' coefficients; the
+    feet get 1.0, the plane `friction`).
     seed fixes the sensor noise; the physics is deterministic by itself.
     Raises ConfigError for invalid arguments or descriptions.
     """
@@ -145,6 +149,10 @@ class PyBulletWorld:
         if not friction > 0.0:
             raise ConfigError(f'friction must be > 0, got {friction}')
         self.dt_s = float(dt_s)
+        self.slope_rad = float(slope_rad)
+        # world <- ground: the plane's axes (x up the slope, z its normal); it passes through
+        # the world origin
+        self.R_world_ground = so3.rot_y(-self.slope_rad)
         self.kinematics = LegKinematics.from_robot(self.robot)
         self.joints = joint_table(self.robot)
         self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
@@ -157,7 +165,7 @@ class PyBulletWorld:
             raise ConfigError(f'cannot connect to PyBullet in {"GUI" if gui else "DIRECT"} '
                               f'mode (the GUI needs a display)')
         try:
-            self._build(urdf_path(self.robot), slope_rad, friction)
+            self._build(urdf_path(self.robot), self.slope_rad, friction)
         except pybullet.error as err:
             pybullet.disconnect(self._client)
             raise ConfigError(f'robot {self.robot.name!r}: PyBullet cannot load it: {err}') \
@@ -248,16 +256,18 @@ class PyBulletWorld:
               w_body: Optional[np.ndarray] = None) -> None:
         """Put the robot at a state with zero joint speeds and t = 0; reseeds the noise.
 
-        Defaults: nominal joint angles, body at (0, 0, nominal height), level, at rest.
+        Defaults: nominal joint angles, standing on the ground at the origin at rest: the
+        body the nominal height above the ground along its normal, its axes the ground's
+        (level on flat ground, pitched with a slope), so the feet touch the plane.
         p_world, v_world: body-frame origin (m, m/s); w_body rad/s.
         """
         q = nominal_joint_angles(self.robot) if q_joints_rad is None else \
             np.asarray(q_joints_rad, dtype=float)
         if q.shape != (NUM_JOINTS,) or not np.all(np.isfinite(q)):
             raise ConfigError(f'q_joints_rad must be {NUM_JOINTS} finite angles, got {q}')
-        p = np.array([0.0, 0.0, self.robot.nominal_height_m]) if p_world is None else \
-            np.asarray(p_world, dtype=float)
-        quat = np.array([0.0, 0.0, 0.0, 1.0]) if quat_xyzw is None else \
+        p = self.R_world_ground @ [0.0, 0.0, self.robot.nominal_height_m] if p_world is None \
+            else np.asarray(p_world, dtype=float)
+        quat = _quat(self.R_world_ground) if quat_xyzw is None else \
             np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
         v = np.zeros(3) if v_world is None else np.asarray(v_world, dtype=float)
         w = np.zeros(3) if w_body is None else np.asarray(w_body, dtype=float)
@@ -282,10 +292,46 @@ class PyBulletWorld:
         self._draw_imu_noise()
 
     def reset_crouched(self, height_fraction: float = 0.5) -> None:
-        """Reset level and at rest with the body at height_fraction x the nominal height,
-        feet on the ground under the nominal footholds (the crouch start)."""
+        """Reset at rest with the body at height_fraction x the nominal height above the
+        ground (along its normal, axes the ground's), feet on the ground under the nominal
+        footholds (the crouch start)."""
         height = height_fraction * self.robot.nominal_height_m
-        self.reset(self.stance_joint_angles(height), np.array([0.0, 0.0, height]))
+        self.reset(self.stance_joint_angles(height), self.R_world_ground @ [0.0, 0.0, height])
+
+    def reset_rolled(self, roll_rad: float) -> None:
+        """Reset at rest with the body the nominal height above the ground at the origin,
+        rolled by roll_rad about its x axis from the ground's axes, and every foot on the
+        ground vertically below its shoulder (core.footholds.shoulders_body) as the rolled
+        body holds it: where a rolled robot's feet are. Raises ConfigError if a leg cannot
+        reach its point."""
+        if not abs(roll_rad) < 0.5 * np.pi:
+            raise ConfigError(f'roll_rad must be within +-pi/2, got {roll_rad}')
+        R = self.R_world_ground @ so3.rot_x(float(roll_rad))
+        p = self.R_world_ground @ [0.0, 0.0, self.robot.nominal_height_m]
+        shoulders = p + shoulders_body(self.robot) @ R.T
+        normal = self.R_world_ground[:, 2]
+        contact = shoulders.copy()          # on the plane n . x = 0, below each shoulder
+        contact[:, 2] = -(normal[0] * shoulders[:, 0] + normal[1] * shoulders[:, 1]) / normal[2]
+        feet_body = (contact + self.foot_radius_m * normal - p) @ R
+        angles, reachable = self.kinematics.ik(feet_body)
+        if not reachable.all():
+            raise ConfigError(f'rolled start {np.degrees(roll_rad):.1f} deg: legs '
+                              f'{[leg for leg, ok in zip(LEGS, reachable) if not ok]} cannot '
+                              f'reach the ground below their shoulders')
+        self.reset(angles.reshape(-1), p, _quat(R))
+
+    def reset_start(self, start: str, crouch_height_fraction: float = 0.5,
+                    roll_rad: float = 0.0) -> None:
+        """The start poses (STARTS): 'stand' (reset()), 'crouch' (reset_crouched) or
+        'rolled' (reset_rolled). Raises ConfigError for another name."""
+        if start == 'stand':
+            self.reset()
+        elif start == 'crouch':
+            self.reset_crouched(crouch_height_fraction)
+        elif start == 'rolled':
+            self.reset_rolled(roll_rad)
+        else:
+            raise ConfigError(f'start must be one of {list(STARTS)}, got {start!r}')
 
     # ---- stepping ------------------------------------------------------------------------
     @property

@@ -304,6 +304,39 @@ def test_sloped_ground_rises_towards_positive_x():
         assert np.arcsin(-R[2, 0]) < -0.5 * slope_rad  # the body pitches nose up
 
 
+@pytest.mark.parametrize('slope_deg', [0.0, 10.0, -10.0])
+def test_the_start_poses_stand_on_the_ground(slope_deg):
+    """stand, crouch and rolled put every foot sphere on the (sloped) plane at rest, the
+    body along the ground; rolled turns it 25 deg about its x axis with each foot vertically
+    below its shoulder, and a rolled stand holds its feet where they are."""
+    from srbmpc_ros.core import so3
+    from srbmpc_ros.core.footholds import shoulders_body
+    with PyBulletWorld('panther', slope_rad=np.deg2rad(slope_deg)) as world:
+        n = world.R_world_ground[:, 2]
+        radius = world.foot_radius_m
+        for start, height in (('stand', 1.0), ('crouch', 0.6), ('rolled', 1.0)):
+            world.reset_start(start, crouch_height_fraction=0.6, roll_rad=np.deg2rad(25.0))
+            truth = world.ground_truth()
+            # (the nominal angles of the description are rounded to 1e-4 rad)
+            np.testing.assert_allclose(world.foot_positions_world() @ n, radius, atol=1e-4)
+            assert truth.p_world @ n == pytest.approx(height * world.robot.nominal_height_m)
+            R_ground_body = world.R_world_ground.T @ truth.R_world_body
+            roll = np.deg2rad(25.0) if start == 'rolled' else 0.0
+            assert so3.angle_between(R_ground_body, so3.rot_x(roll)) < 1e-6
+            if start == 'rolled':
+                shoulders = truth.p_world + shoulders_body(world.robot) @ truth.R_world_body.T
+                contact = world.foot_positions_world() - radius * n
+                np.testing.assert_allclose(contact[:, :2], shoulders[:, :2], atol=1e-6)
+        q = world.joint_state().q_rad
+        feet = world.foot_positions_world()
+        for _ in range(200):
+            world.step(hold_command(world, q))
+        assert world.foot_contacts().in_contact.all()
+        assert np.abs(world.foot_positions_world() - feet).max() < 0.01
+    with PyBulletWorld('panther') as world, pytest.raises(ConfigError):
+        world.reset_start('upside_down')
+
+
 def test_invalid_arguments_raise_config_error():
     with pytest.raises(ConfigError):
         PyBulletWorld('panther', dt_s=0.0)
