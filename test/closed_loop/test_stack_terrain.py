@@ -20,14 +20,14 @@ pytest.importorskip('pybullet')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from rclpy.parameter import Parameter  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
 
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
+from srbmpc_ros.tools.run_metrics import FALL_HEIGHT_FRACTION, FALL_TILT_DEG  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack  # noqa: E402
 
 ROBOT = load_robot('panther')
 NOMINAL_M = ROBOT.nominal_height_m
-FALL_HEIGHT_FRACTION = 0.5
-FALL_TILT_DEG = 45.0
 SLOPE_DEG = 10.0
 SPEED_TOL = 0.10          # mean x velocity of the last 2 s within 10 % of the command
 HEIGHT_TOL_M = 0.02       # height above the ground under the CoM, from 1 s (as the SRB's)
@@ -57,22 +57,13 @@ def _run(duration_s, vx=0.0, gait='trot', slope_deg=0.0, friction=None, mpc_mu=N
     return record, _metrics(record, slope_deg)
 
 
-def _rotations(rpy):
-    """(K, 3, 3) from ZYX roll, pitch, yaw."""
-    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.stack([np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-                     np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-                     np.stack([-sp, cp * sr, cp * cr], -1)], axis=1)
-
-
 def _metrics(record, slope_deg):
     """Outcomes on the ground truth against sim_node's plane z = tan(slope) x."""
     slope = np.deg2rad(slope_deg)
     t, p = record.t_s, record.p
     normal = np.array([-np.sin(slope), 0.0, np.cos(slope)])
     height = p[:, 2] - np.tan(slope) * p[:, 0]
-    body_z = _rotations(record.rpy)[:, :, 2]
+    body_z = Rotation.from_euler('ZYX', record.rpy[:, ::-1]).as_matrix()[:, :, 2]
     tilt = np.degrees(np.arccos(np.clip(body_z @ normal, -1.0, 1.0)))
     world_tilt = np.degrees(np.arccos(np.clip(body_z[:, 2], -1.0, 1.0)))
     last = t >= t[-1] - 2.0
