@@ -37,7 +37,7 @@ from ..core.flip_maneuver import FLIP_MPC_DT_S, FlipClock, flip_mpc_settings
 from ..core.flip_reference import FlipReference
 from ..core.footholds import Ground
 from ..core.gait import load_gait
-from ..core.ground_plane import GroundPlaneEstimator
+from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
 from ..core.leg_kinematics import LegKinematics, joint_names
 from ..core.locomotion import GaitMpc, GaitMpcConfig, LocomotionInputs
 from ..core.mpc import MpcSettings
@@ -313,8 +313,9 @@ class MpcNode(StackNode):
         if not self._reset:
             self.core.reset(t_ns / cv.NS_PER_S, state)
             self._reset = True
-        feet = estimate.p_world + self.kinematics.foot_positions(joints.q_rad) @ \
-            estimate.R_world_body.T - [0.0, 0.0, self.foot_radius_m]
+        feet = contact_points_world(estimate.p_world, estimate.R_world_body,
+                                    self.kinematics.foot_positions(joints.q_rad),
+                                    self.foot_radius_m)
         flip = self._flip_tick(t_ns, state, feet, plan)
         if flip is not None:
             return flip
