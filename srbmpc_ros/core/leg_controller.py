@@ -8,7 +8,12 @@ gains chosen per leg.
 Per leg i, with the body estimate (p, v world; R world <- body; w body), q, qd the leg's
 joints, r = FK(q) and J = dFK/dq (body frame):
 - stance: effort = -J^T R^T f_i (f_i world, from the MPC); gains kp = 0 and kd =
-          stance_joint_kd towards qd_des = 0 (joint damping applied by the backend);
+          stance_joint_kd towards the joint velocity that keeps the foot still on the ground,
+          qd_des = J^-1 (-R^T v - w x r) (damping applied by the backend acts on slip only;
+          towards qd = 0 it would brake the leg as the body moves over it, about 1 N m at
+          10 rad/s, and bend the force out of the friction cone when the MPC's is small);
+          a force beyond the torque limits is scaled down as a whole (all joints of the leg
+          by the same factor), so it keeps its direction and stays in the friction cone;
 - swing:  p_d, v_d from core.swing (world frame, lift-off point -> foothold + foot radius);
           r_d = R^T (p_d - p),  v_rd = R^T (v_d - v) - w x r_d    (desired foot, body frame)
           effort = J^T (Kp (r_d - r) + Kd (v_rd - J qd))          (Cartesian PD, this rate)
@@ -26,6 +31,10 @@ from .leg_kinematics import JOINTS_PER_LEG, NUM_JOINTS, LegKinematics
 from .legs import NUM_LEGS
 from .robot import RobotModel
 from .swing import swing_samples
+
+
+#: bound (rad/s) on a stance leg's no-slip joint velocity target (a stretched leg is singular)
+STANCE_QD_LIMIT_RADPS = 30.0
 
 
 @dataclass(frozen=True)
@@ -151,6 +160,15 @@ class LegController:
         q_des = q.reshape(NUM_LEGS, 3).copy()
         qd_des = np.zeros((NUM_LEGS, 3))
         swing = ~contact
+        if contact.any():
+            # stance damping towards the joint velocity that keeps the foot still on the
+            # ground: v_foot,body = -R^T v - w x r (not towards zero joint velocity, which
+            # brakes the leg and bends its force out of the friction cone at speed)
+            legs = np.flatnonzero(contact)
+            w = np.asarray(x.w_body, dtype=float)
+            still = -np.asarray(x.v_world, dtype=float) @ R - feet[legs] @ so3.hat(w).T
+            qd_des[legs] = np.clip(so3.solve3(J[legs], still), -STANCE_QD_LIMIT_RADPS,
+                                   STANCE_QD_LIMIT_RADPS)
         starting = swing & ~self._swinging
         if starting.any():
             self._lift_off[starting] = p + feet[starting] @ R.T
@@ -180,6 +198,12 @@ class LegController:
             effort[bad], q_des[bad], qd_des[bad], kp[bad] = 0.0, 0.0, 0.0, 0.0
             q_des[bad] = q.reshape(NUM_LEGS, 3)[bad]
             kd[bad] = max(g.stance_joint_kd, g.swing_joint_kd)
-        effort = np.clip(effort.reshape(-1), -self.torque_limit_nm, self.torque_limit_nm)
+        # stance legs: scale the leg's torques together, so a force the actuators cannot
+        # reach keeps its direction (inside the friction cone); swing legs: clipped
+        limit = self.torque_limit_nm.reshape(NUM_LEGS, 3)
+        ratio = np.max(np.abs(effort) / limit, axis=1)
+        scale = np.where(contact & (ratio > 1.0), 1.0 / np.maximum(ratio, 1.0), 1.0)
+        effort = np.clip((effort * scale[:, None]).reshape(-1), -self.torque_limit_nm,
+                         self.torque_limit_nm)
         return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
                                       kp.reshape(-1), kd.reshape(-1)), bad)

@@ -89,3 +89,41 @@ def test_a_non_finite_leg_is_damped_and_reported():
     np.testing.assert_array_equal(out.command.effort_nm[6:9], 0.0)
     assert np.all(out.command.kd[6:9] > 0.0)
 
+
+
+def test_stance_damping_acts_on_slip_only():
+    """A stance foot that stays put while the body moves over it gets exactly -J^T R^T f
+    (the damping targets the no-slip joint velocity); a slipping one is damped."""
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    v_world, w_body = np.array([0.8, -0.1, 0.2]), np.array([0.3, -1.0, 0.5])
+    forces = np.tile([2.0, 1.0, 14.0], (4, 1))
+    x = _inputs(np.ones(4, bool), forces)
+    x = LegInputs(x.q_rad, x.qd_radps, x.p_world, v_world, x.R_world_body, w_body, x.contact,
+                  x.swing_progress, x.swing_duration_s, x.footholds_world, x.forces_world)
+    command = controller.update(0.0, x).command
+    feet, J = KIN.kinematics(Q0)
+    qd_still = command.qd_des_radps.reshape(4, 3)
+    # the foot does not move in the world: v + R (w x r + J qd) = 0
+    foot_world_velocity = v_world + np.cross(w_body, feet) + np.einsum('lij,lj->li', J, qd_still)
+    np.testing.assert_allclose(foot_world_velocity, 0.0, atol=1e-9)
+    expected = stance_torques(J, np.eye(3), forces).reshape(-1)
+    np.testing.assert_allclose(_applied(command, qd=qd_still.reshape(-1)), expected, atol=1e-9)
+    slip = qd_still.reshape(-1) + 1.0
+    np.testing.assert_allclose(_applied(command, qd=slip), expected - GAINS.stance_joint_kd,
+                               atol=1e-9)
+
+
+def test_a_stance_force_beyond_the_torque_limits_keeps_its_direction():
+    """The leg's torques are scaled together: the force the leg applies is parallel to the
+    MPC's (inside its friction cone), the most loaded joint at its limit."""
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    forces = np.tile([30.0, 10.0, 200.0], (4, 1))        # well beyond 8 N m at the knee
+    command = controller.update(0.0, _inputs(np.ones(4, bool), forces)).command
+    J = KIN.jacobians(Q0)
+    effort = command.effort_nm.reshape(4, 3)
+    limits = LIMITS.reshape(4, 3)
+    for leg in range(4):
+        applied_force = -np.linalg.solve(J[leg].T, effort[leg])       # tau = -J^T f
+        np.testing.assert_allclose(np.cross(applied_force, forces[leg]), 0.0, atol=1e-6)
+        assert applied_force @ forces[leg] > 0.0
+        assert abs(np.max(np.abs(effort[leg]) / limits[leg]) - 1.0) < 1e-12
