@@ -5,6 +5,13 @@ Never spin-waits (a spin starves every other Python thread through the GIL): it 
 deadline k * period from the start, and re-phases after an overrun of more than one period
 instead of bursting to catch up.
 
+Time: deadlines, periods and the watchdog's wake-ups are on `clock` (default the wall
+clock, time.monotonic). A clock that runs at `time_scale` of the wall clock (the
+hardware-in-the-loop plant's time at its real_time_factor, nodes/hil_plant.py) works the
+same: a sleep to a deadline waits (deadline - clock()) / time_scale wall seconds and looks
+again until the clock has reached it, so a plant that falls behind its pace holds the cycle
+and the watchdog with it (they judge the plant's time, never the wall's).
+
 Death (with `on_dead`): an exception in the step is reported at once from the cycle thread;
 a stall is found by a watchdog thread that wakes every period and counts its wake-ups at
 which no step has completed since the previous one: at `stall_cycles` such wake-ups in a row
@@ -91,8 +98,14 @@ class CycleRunner:
 
     def __init__(self, step: Callable[[float], None], rate_hz: float,
                  clock: Callable[[], float] = time.monotonic, name: str = 'hardware-cycle',
-                 on_dead: Optional[Callable[[str], None]] = None, stall_cycles: int = 2):
+                 on_dead: Optional[Callable[[str], None]] = None, stall_cycles: int = 2,
+                 time_scale: float = 1.0):
+        """time_scale: clock seconds per wall second (1 for the wall clock; see the module
+        docstring). Raises ValueError for a time_scale outside (0, 1]."""
+        if not 0.0 < time_scale <= 1.0:
+            raise ValueError(f'time_scale must be in (0, 1], got {time_scale!r}')
         self._step, self.period_s, self._clock = step, 1.0 / rate_hz, clock
+        self.time_scale = float(time_scale)
         self.recorder = PeriodRecorder()
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
@@ -138,12 +151,21 @@ class CycleRunner:
             if delay < -self.period_s:
                 self.recorder.overruns += 1
                 deadline = self._clock()
-            elif delay > 0:
-                time.sleep(delay)
+            elif delay > 0 and not self._sleep_until(deadline):
+                return
+
+    def _sleep_until(self, deadline_s: float) -> bool:
+        """Sleep until `clock` reaches deadline_s (wall slices converted by time_scale);
+        False when stopped meanwhile."""
+        while True:
+            remaining = deadline_s - self._clock()
+            if remaining <= 0.0 or self._stop.is_set():
+                return not self._stop.is_set()
+            time.sleep(remaining / self.time_scale)
 
     def _watch(self) -> None:
-        while not self._stop.wait(self.period_s):
-            if self.dead:
+        while True:
+            if not self._sleep_until(self._clock() + self.period_s) or self.dead:
                 return
             if self._holds:
                 self._stall.reset()

@@ -98,7 +98,9 @@ class MitMotorEmulator:
 
 
 class EmulatedBus:
-    """Runs the emulators of one bus in one daemon thread (its own python-can Bus).
+    """Runs the emulators of one bus (its own python-can Bus): in a daemon thread, or, once
+    `stop_thread()` was called, in whichever thread calls `poll()` (a simulator stepping the
+    drives with its physics: no threads competing for the GIL with the host's cycle).
 
     Every received frame is handled at `clock()`; after draining what has arrived, the
     emulators tick whenever tick_period_s has passed on the wall clock or on `clock`
@@ -112,8 +114,10 @@ class EmulatedBus:
         self._tick_period_s = tick_period_s
         self._clock = clock
         self.last_tick_s = -float('inf')
+        self._last_wall = -float('inf')
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name='can-emulator', daemon=True)
+        self._thread: Optional[threading.Thread] = threading.Thread(
+            target=self._run, name='can-emulator', daemon=True)
         self._thread.start()
 
     def _send(self, frames: List[Frame]) -> None:
@@ -124,31 +128,49 @@ class EmulatedBus:
             except can.CanError:
                 pass                      # a real drive drops frames it cannot send too
 
+    def _handle(self, msg: Optional[can.Message]) -> None:
+        while msg is not None:            # everything that has arrived, in order
+            if not msg.is_error_frame:
+                now = self._clock()
+                for emulator in self.emulators:
+                    self._send(emulator.handle(msg.arbitration_id, bytes(msg.data), now))
+            msg = self.bus.recv(timeout=0.0)
+
+    def _tick_if_due(self) -> None:
+        wall, now = time.monotonic(), self._clock()
+        if wall - self._last_wall >= self._tick_period_s or \
+                now - self.last_tick_s >= self._tick_period_s:
+            self._last_wall = wall
+            for emulator in self.emulators:
+                self._send(emulator.tick(now))
+            self.last_tick_s = now
+
     def _run(self) -> None:
-        last_wall = -float('inf')
-        period = self._tick_period_s
         while not self._stop.is_set():
             try:
-                msg = self.bus.recv(timeout=period)
-                while msg is not None:            # everything that has arrived, in order
-                    if not msg.is_error_frame:
-                        now = self._clock()
-                        for emulator in self.emulators:
-                            self._send(emulator.handle(msg.arbitration_id, bytes(msg.data),
-                                                       now))
-                    msg = self.bus.recv(timeout=0.0)
+                self._handle(self.bus.recv(timeout=self._tick_period_s))
             except can.CanError:
                 break
-            wall, now = time.monotonic(), self._clock()
-            if wall - last_wall >= period or now - self.last_tick_s >= period:
-                last_wall = wall
-                for emulator in self.emulators:
-                    self._send(emulator.tick(now))
-                self.last_tick_s = now
+            self._tick_if_due()
+
+    def stop_thread(self) -> None:
+        """From now on the emulators run only in `poll()` (the caller's thread)."""
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(timeout=1.0)
+            self._thread = None
+
+    def poll(self) -> None:
+        """Handle every frame that has arrived, then tick when due (after stop_thread())."""
+        if self._thread is not None:
+            raise RuntimeError('EmulatedBus.poll() while its thread runs: stop_thread() first')
+        self._handle(self.bus.recv(timeout=0.0))
+        self._tick_if_due()
 
     def close(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=1.0)
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)
         self.bus.shutdown()
 
 
@@ -189,6 +211,16 @@ class EmulatedRobot:
                 emulators.append(emulator)
             self.buses.append(EmulatedBus(can.Bus(interface=interface, channel=channel),
                                           emulators, clock=clock))
+
+    def stop_threads(self) -> None:
+        """Run the emulators only in `poll()` from now on (see EmulatedBus)."""
+        for bus in self.buses:
+            bus.stop_thread()
+
+    def poll(self) -> None:
+        """Handle what every bus has received and tick (after stop_threads())."""
+        for bus in self.buses:
+            bus.poll()
 
     def wait_ticked(self, t_s: float, timeout_s: float = 5.0) -> bool:
         """Block (wall clock, up to timeout_s) until every bus has ticked at clock >= t_s."""

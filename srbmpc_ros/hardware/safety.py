@@ -94,6 +94,8 @@ class SafetySupervisor:
         self._since_s = 0.0
         self._enabled_at_s: Optional[float] = None
         self._powered = False           # drives were powered when the fault/e-stop came
+        #: how often each state was entered (e.g. DAMPING: command timeouts)
+        self.entries: dict = {}
 
     # --- requests --------------------------------------------------------------------------
     def request_enable(self, t_s: float, q_rad: np.ndarray,
@@ -223,6 +225,7 @@ class SafetySupervisor:
 
     def _enter(self, state: RobotState, t_s: float, reason: str) -> None:
         self.state, self._since_s, self.reason = state, t_s, reason
+        self.entries[state] = self.entries.get(state, 0) + 1
         if state is RobotState.DISABLED:
             self._enabled_at_s = None
 

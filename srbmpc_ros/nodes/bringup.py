@@ -6,9 +6,10 @@ backend sim: sim_node (PyBullet), lock-step by default; hardware: hardware_inter
 and robot for every node; other global `-p name:=value` arguments reach every node that
 declares them. In realtime the MPC node spins in its own thread (its own executor), so an
 MPC tick never delays the leg loop. Hardware-in-the-loop rehearsal: `-p backend:=hardware
--p hil:=true [-p hil_rate_hz:=500] [-p protocol:=mit]`: the hardware node on emulated drives
-over the in-process virtual CAN bus, whose motors are the joints of the PyBullet robot of
-nodes/hil_plant.py.
+-p hil:=true [-p hil_rate_hz:=500] [-p protocol:=mit] [-p mode:=realtime
+-p real_time_factor:=0.1]`: the hardware node on emulated drives over the in-process virtual
+CAN bus, whose motors are the joints of the PyBullet robot of nodes/hil_plant.py (lock-step
+by default; realtime: everything on the plant's time, paced at real_time_factor).
 """
 import sys
 import threading
@@ -29,11 +30,14 @@ def _as_parameters(values: dict) -> List[Parameter]:
 
 
 class Stack:
-    """The nodes of one process. overrides: {node name: [Parameter, ...]} (tests, demos)."""
+    """The nodes of one process. overrides: {node name: [Parameter, ...]} (tests, demos).
+    control False: the backend only (with the hil plant), the control nodes run elsewhere
+    (e.g. separate processes with the same wiring)."""
 
     def __init__(self, backend: str = 'sim', robot: str = 'panther', context=None,
                  overrides: Optional[dict] = None, common: Optional[List[Parameter]] = None,
-                 hil: bool = False, hil_rate_hz: float = 1000.0, mode: str = ''):
+                 hil: bool = False, hil_rate_hz: float = 1000.0, mode: str = '',
+                 control: bool = True):
         from .gait_scheduler_node import GaitSchedulerNode
         from .leg_controller_node import LegControllerNode
         from .mpc_node import MpcNode
@@ -49,6 +53,7 @@ class Stack:
 
         self.nodes = []
         self.plant = None             # hil: the PyBullet plant driving the CAN cycle
+        self.leg_controller = self.estimator = self.scheduler = self.mpc = None
         try:
             if backend == 'sim':
                 from .sim_node import SimNode
@@ -59,12 +64,18 @@ class Stack:
                 if hil:
                     from .hil_plant import HilPlantNode, hil_hardware_parameters
                     self.plant = HilPlantNode(context=context, parameter_overrides=[
-                        Parameter('robot', value=robot), *common,
-                        *overrides.get('hil_plant', [])])
+                        Parameter('robot', value=robot), Parameter('mode', value=self.wiring.mode),
+                        *common, *overrides.get('hil_plant', [])])
                     self.nodes.append(self.plant)
-                    hardware = [*hil_hardware_parameters(hil_rate_hz), *hardware]
+                    hardware = [*hil_hardware_parameters(hil_rate_hz, self.wiring.mode),
+                                *hardware]
+                    # the drives, the CAN cycle and its timeouts on the plant's time
                     wiring_kwargs = dict(motor_factory=self.plant.motor_for_joint,
                                          clock=self.plant.hw_time_s)
+                    if self.realtime:
+                        wiring_kwargs.update(time_scale=self.plant.time_scale,
+                                             ros_time_ns=self.plant.ros_time_ns,
+                                             poll_drives=True)
                 wired = [p for p in _as_parameters(
                     self.wiring.parameters['hardware_interface_node'])
                     if p.name in ('robot', 'use_sim_time', 'mode')]
@@ -74,6 +85,8 @@ class Stack:
                 if hil:
                     self.plant.attach(self.backend)
             self.nodes.append(self.backend)
+            if not control:
+                return
             # the leg controller first: in realtime it then answers a joint_states sample
             # before the estimator spends its time on the same sample (one executor thread)
             self.leg_controller = make(LegControllerNode, 'leg_controller_node')

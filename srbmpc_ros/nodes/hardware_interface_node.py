@@ -16,7 +16,10 @@ joint_states and nothing is sent to the drives (their own timeouts, <= 20 ms, ta
 their safe state). mode lockstep (the hardware-in-the-loop
 rehearsal only, nodes/hil_plant.py; needs emulate_drives): the simulator calls
 `lockstep_cycle(t_s)` on its clock, which is also the emulated drives' clock; the services
-then answer without waiting for cycles.
+then answer without waiting for cycles. The realtime rehearsal runs mode realtime on the
+plant's clock instead of the wall clock (constructor: `clock`, `time_scale`, `ros_time_ns`):
+the cycle, its watchdog, every timeout and the emulated drives then judge the plant's time,
+which runs at time_scale (its real_time_factor) of the wall clock.
 """
 import json
 import sys
@@ -46,16 +49,31 @@ from . import conversions as cv
 from . import parameters
 
 
+#: realtime: the longest another thread of this process holds the GIL while the cycle
+#: thread waits for it (s; Python's default is 5 ms)
+SWITCH_INTERVAL_S = 2e-4
+
+
 class HardwareInterfaceNode(Node):
     """See the module docstring. Raises ConfigError / HardwareError from the constructor
     when the configuration is invalid or a CAN interface is missing."""
 
     def __init__(self, motor_factory: Optional[Callable] = None,
-                 clock: Optional[Callable[[], float]] = None, **node_kwargs):
+                 clock: Optional[Callable[[], float]] = None, time_scale: float = 1.0,
+                 ros_time_ns: Optional[Callable[[float], int]] = None,
+                 poll_drives: bool = False, **node_kwargs):
         """motor_factory(joint) -> motor model of the emulated drives (default SimpleMotor);
         clock: the interface's (and emulated drives') clock in s (default time.monotonic;
-        lockstep: the simulator's)."""
+        the hardware-in-the-loop plant's otherwise); time_scale: that clock's seconds per
+        wall second (realtime cycle pacing; 1 on a robot); ros_time_ns(t_s): the ROS time
+        (ns) of an instant of that clock, for joint_states stamps (default: the node
+        clock's now minus the sample's age); poll_drives: after the bring-up the emulated
+        drives run no threads of their own, the caller polls `emulated.poll()` (the
+        hardware-in-the-loop plant, with its physics)."""
         super().__init__('hardware_interface_node', **node_kwargs)
+        self._time_scale = float(time_scale)
+        self._ros_time_ns = ros_time_ns
+        self._poll_drives = poll_drives
         self.emulated: Optional[EmulatedRobot] = None
         self.hardware: Optional[HardwareInterface] = None
         self.runner: Optional[CycleRunner] = None
@@ -102,6 +120,8 @@ class HardwareInterfaceNode(Node):
         self.hardware = HardwareInterface.open(config, p['interface'], settings, clock=clock,
                                                robot_joints=robot.description.get('joints'))
         self.hardware.start()
+        if self._poll_drives and self.emulated is not None:
+            self.emulated.stop_threads()
         for channel, load in self.hardware.bus_loads.items():
             self.get_logger().info(f'{channel}: worst-case bus load {100 * load:.1f} % at '
                                    f'{p["rate_hz"]:g} Hz')
@@ -123,9 +143,14 @@ class HardwareInterfaceNode(Node):
             self.create_timer(1.0 / p['publish_rate_hz'], self._publish_state)
         self.create_timer(p['diagnostics_period_s'], self._publish_diagnostics)
         if not self.lockstep:                 # last: nothing else of the set-up competes
+            # the GIL hands over every 5 ms by default: the cycle thread, woken at its
+            # deadline while another thread of this process runs Python, would wait that
+            # long for every turn (several cycles at 1 kHz)
+            sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
             self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'], clock=clock,
                                       on_dead=self._on_cycle_dead,
-                                      stall_cycles=p['cycle_stall_cycles'])
+                                      stall_cycles=p['cycle_stall_cycles'],
+                                      time_scale=self._time_scale)
             self.runner.start()
 
     # --- callbacks -------------------------------------------------------------------------
@@ -235,8 +260,14 @@ class HardwareInterfaceNode(Node):
         else:
             if sample.cycle == 0 or sample.t_s <= self._published_t_s:
                 return                                   # nothing new since the last one
-            age = Duration(nanoseconds=cv.seconds_to_ns(max(0.0, hardware.now() - sample.t_s)))
-            t_ns = (self.get_clock().now() - age).nanoseconds
+            if self._ros_time_ns is not None:
+                t_ns = self._ros_time_ns(sample.t_s)
+                if t_ns < 0:
+                    return                               # before the plant's time 0
+            else:
+                age = Duration(nanoseconds=cv.seconds_to_ns(max(0.0, hardware.now() -
+                                                                sample.t_s)))
+                t_ns = (self.get_clock().now() - age).nanoseconds
             if t_ns < 0:
                 self.get_logger().warning('joint_states not published: the ROS clock is before '
                                           'the sample (use_sim_time without /clock?)',

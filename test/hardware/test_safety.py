@@ -43,6 +43,7 @@ def test_supervisor_watchdog_timing_on_injected_time():
     out = s.update(inputs(0.151, last=0.05))
     assert out.state is RobotState.DAMPING and out.modes == (JointMode.DAMP,) * 3
     assert s.update(inputs(0.65, last=0.05)).state is RobotState.DAMPING
+    assert s.entries[RobotState.DAMPING] == 1          # one command timeout, counted once
     out = s.update(inputs(0.652, last=0.05))
     assert out.state is RobotState.DISABLED and out.modes == (JointMode.OFF,) * 3
     assert s.update(inputs(0.7, last=0.69)).state is RobotState.DISABLED     # needs enable
