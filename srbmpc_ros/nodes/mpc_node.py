@@ -344,6 +344,11 @@ class MpcNode(StackNode):
             self._schedule_show()
         self.last_output = out
         self._visual = (t_ns, out, estimate.R_world_body)
+        self._count_outcome(out)
+        return out
+
+    def _count_outcome(self, out) -> None:
+        """ticks, and each tick's outcome: qp_failures, qp_solved or no_qp_ticks."""
         self.count('ticks')
         if out.mpc.failed:
             self.count('qp_failures')
@@ -351,7 +356,6 @@ class MpcNode(StackNode):
             self.count('qp_solved')
         else:
             self.count('no_qp_ticks')
-        return out
 
     def _flip_tick(self, t_ns: int, state: RigidBodyState, feet: np.ndarray, plan):
         """The flip's MPC tick while the plan names the flip (its output), else None; the
@@ -383,14 +387,8 @@ class MpcNode(StackNode):
         if time.perf_counter() - started > FLIP_MPC_DT_S:
             self.count('overtime_ticks')
         self.last_output = out
-        self.count('ticks')
         self.count('flip_ticks')
-        if out.mpc.failed:
-            self.count('qp_failures')
-        elif out.mpc.solved:
-            self.count('qp_solved')
-        else:
-            self.count('no_qp_ticks')
+        self._count_outcome(out)
         return out
 
     def _publish_status(self, t_ns: int, plan, out) -> None:
