@@ -273,26 +273,3 @@ def test_parameter_table_rows_are_well_formed():
                 assert p.range[0] <= p.default <= p.range[1] or p.default == 0.0
 
 
-def test_stale_estimate_in_realtime_mode_gives_a_safe_stance(harness):
-    from rosgraph_msgs.msg import Clock
-    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=REALTIME))
-    harness.record(JointTrajectory, 'grf')
-    odom = harness.publisher(Odometry, 'state_estimate')
-    joints = harness.publisher(JointState, 'joint_states')
-    plan = harness.publisher(JointTrajectory, 'contact_plan')
-    clock = harness.probe.create_publisher(Clock, '/clock', 10)
-    assert harness.wait_matched()
-    t = 1_000_000_000
-    plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
-    joints.publish(_joints(t))
-    harness.spin_until(lambda: mpc.plans.messages and mpc._joints, 2.0)
-    odom.publish(_odometry(t))
-    assert harness.spin_until(lambda: harness.received['grf'])
-    assert mpc.counters['safe_stance'] == 0          # fresh: a solved tick
-    # The sim clock runs on, the estimator has gone silent: safe stance, stamped now.
-    assert harness.spin_until(lambda: mpc.count_publishers('/clock') >= 0 and (
-        clock.publish(cv.clock_msg(t + 500_000_000)) or mpc.counters['safe_stance'] >= 1))
-    latest = cv.grf_from_msg(harness.received['grf'][-1]) if harness.spin_until(
-        lambda: len(harness.received['grf']) >= 2) else None
-    assert latest is not None and latest.t_ns == t + 500_000_000
-    np.testing.assert_allclose(latest.forces_world[0, :, 2], ROBOT.weight_n / 4.0)

@@ -89,6 +89,10 @@ def test_a_safe_stance_on_a_stale_estimate_is_reported_as_such(harness):
     array = [a for a in harness.received['mpc/status']
              if cv.stamp_ns(a.header.stamp) == stale][0]
     assert array.status[0].message == 'safe stance'
+    # the safe stance's GRF is stamped now (not the stale estimate's time): weight / 4 each
+    safe = [g for g in map(cv.grf_from_msg, harness.received['grf']) if g.t_ns == stale]
+    assert safe, [cv.grf_from_msg(g).t_ns for g in harness.received['grf']]
+    np.testing.assert_allclose(safe[0].forces_world[0, :, 2], ROBOT.weight_n / 4.0)
 
 
 def test_a_tick_with_no_stance_foot_is_no_qp_counted_apart(harness):
