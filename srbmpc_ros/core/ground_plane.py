@@ -2,8 +2,8 @@
 
 As MIT's stack does: the last contact point of every foot (a stance foot where it stands, a
 swinging foot where it last stood) and a least-squares plane z = a + b x + c y through the
-four. The references follow it (height above it, attitude along it) and the MPC's friction
-cones use its normal. The plane only changes when a foot touches down.
+four, low-passed (GroundPlaneEstimator). The references follow it (height above it,
+attitude along it) and the MPC's friction cones use its normal.
 """
 from dataclasses import dataclass
 
@@ -56,39 +56,108 @@ def contact_points_world(p_world: np.ndarray, R_world_body: np.ndarray,
         np.asarray(R_world_body, float).T - np.array([0.0, 0.0, float(foot_radius_m)])
 
 
-def fit_plane(points_world: np.ndarray) -> GroundPlane:
+def fit_plane(points_world: np.ndarray, weights: np.ndarray | None = None) -> GroundPlane:
     """Least-squares plane z = a + b x + c y through (K, 3) points (K >= 1), about their
-    centroid. With the points nearly on a line the gradient across it is set to zero."""
+    centroid, each point's squared residual weighted by weights (K,) >= 0 (default 1; at
+    least one > 0). With the points nearly on a line the gradient across it is set to zero."""
     points = np.asarray(points_world, dtype=float).reshape(-1, 3)
-    centre = points.mean(axis=0)
+    w = np.ones(len(points)) if weights is None else np.asarray(weights, dtype=float)
+    centre = w @ points / w.sum()
     d = points - centre
-    M = d[:, :2].T @ d[:, :2]
-    rhs = d[:, :2].T @ d[:, 2]
-    w, V = np.linalg.eigh(M)
-    keep = w > 1e-4 * max(w.max(), 1e-12)
-    gradient = V[:, keep] @ ((V[:, keep].T @ rhs) / w[keep]) if keep.any() else np.zeros(2)
+    M = (d[:, :2] * w[:, None]).T @ d[:, :2]
+    rhs = (d[:, :2] * w[:, None]).T @ d[:, 2]
+    ev, V = np.linalg.eigh(M)
+    keep = ev > 1e-4 * max(ev.max(), 1e-12)
+    gradient = V[:, keep] @ ((V[:, keep].T @ rhs) / ev[keep]) if keep.any() else np.zeros(2)
     return GroundPlane(float(centre[0]), float(centre[1]), float(centre[2]),
                        float(gradient[0]), float(gradient[1]))
 
 
-class GroundPlaneEstimator:
-    """The plane through the four feet's last contact points. reset(t, feet), update(t,
-    feet_world (4, 3), contact (4,) bool) -> GroundPlane."""
+#: Low-pass time constant (s) of the estimated plane (its gradient and its height).
+GROUND_TIME_CONSTANT_S = 0.1
+#: The samples of each foot the fit weighs: its current stance's (an exponential average once
+#: the stance has this many), then its previous stances' (newest first) up to this many.
+STANCE_AVERAGE_SAMPLES = 50
+#: The previous stances of each foot kept for the fit.
+PREVIOUS_STANCES = 1
 
-    def __init__(self, feet_world: np.ndarray | None = None) -> None:
+
+class GroundPlaneEstimator:
+    """The plane through the four feet's latest contact points, low-passed.
+
+    reset(t_s, feet), update(t_s, feet_world (4, 3) m, contact (4,) bool) -> GroundPlane.
+    A foot's contact point is the mean of its positions over its current stance (from its
+    touchdown; an exponential average once it has N = STANCE_AVERAGE_SAMPLES samples); a
+    swinging foot keeps its last stance's. Every update fits the weighted least-squares
+    plane (fit_plane) through each foot's current-stance point (weight: its sample count)
+    and its PREVIOUS_STANCES previous stances' points (newest first, each weighed by its
+    count until the foot's weights add up to N): a foot just down (one noisy sample) does
+    not tilt the plane alone, and a trot's diagonal pair does not decide the plane across
+    it (refitting each tick through the stance feet alone made the attitude reference
+    wobble by +-1.5 deg in the PyBullet trot).
+    The estimate then moves towards that fit with the first-order low pass of time constant
+    time_constant_s (0: none), alpha = 1 - exp(-dt / tau), dt the time since the last update
+    (nothing is refitted when t_s did not advance): its gradient by alpha of the gap, its
+    height at the fit's centroid by alpha of the gap there (so walking along a slope it does
+    not lag once its gradient is right). Raises ConfigError for a negative or non-finite
+    time constant and, at reset, for feet not finite with shape (4, 3)."""
+
+    def __init__(self, feet_world: np.ndarray | None = None,
+                 time_constant_s: float = GROUND_TIME_CONSTANT_S) -> None:
+        tau = float(time_constant_s)
+        if not (np.isfinite(tau) and tau >= 0.0):
+            raise ConfigError(f'ground plane: time_constant_s must be finite and >= 0 s, '
+                              f'got {time_constant_s!r}')
+        self.time_constant_s = tau
         self.reset(0.0, np.zeros((NUM_LEGS, 3)) if feet_world is None else feet_world)
 
     def reset(self, t_s: float, feet_world: np.ndarray) -> None:
+        """Restart at t_s with every foot in stance at feet_world (one sample each); the
+        plane is the fit through them, unfiltered."""
         feet = np.asarray(feet_world, dtype=float)
         if feet.shape != (NUM_LEGS, 3) or not np.all(np.isfinite(feet)):
             raise ConfigError(f'ground plane: feet must be finite with shape ({NUM_LEGS}, 3)')
-        self._points = feet.copy()
+        self._points = feet.copy()                 # current (last) stance's mean
+        self._samples = np.ones(NUM_LEGS)
+        self._previous = np.broadcast_to(feet, (PREVIOUS_STANCES, NUM_LEGS, 3)).copy()
+        self._previous_samples = np.zeros((PREVIOUS_STANCES, NUM_LEGS))   # newest first
+        self._down = np.ones(NUM_LEGS, dtype=bool)
+        self._t_s = float(t_s)
         self.plane = fit_plane(self._points)
+
+    def contact_points(self) -> tuple:
+        """((1 + PREVIOUS_STANCES) * 4, 3) points (each foot's current stance mean, then its
+        previous ones, newest first) and their weights in the fit."""
+        budget = np.maximum(STANCE_AVERAGE_SAMPLES - self._samples, 0.0)
+        before = np.cumsum(self._previous_samples, axis=0) - self._previous_samples
+        previous = np.clip(budget - before, 0.0, self._previous_samples)
+        return (np.vstack([self._points, self._previous.reshape(-1, 3)]),
+                np.concatenate([self._samples, previous.ravel()]))
 
     def update(self, t_s: float, feet_world: np.ndarray, contact: np.ndarray) -> GroundPlane:
         feet = np.asarray(feet_world, dtype=float)
-        down = np.asarray(contact, dtype=bool) & np.all(np.isfinite(feet), axis=1)
-        if down.any() and not np.array_equal(self._points[down], feet[down]):
-            self._points[down] = feet[down]
-            self.plane = fit_plane(self._points)
+        contact = np.asarray(contact, dtype=bool)
+        finite = np.all(np.isfinite(feet), axis=1)
+        down = contact & finite
+        touchdown = down & ~self._down
+        self._previous[1:, touchdown] = self._previous[:-1, touchdown]
+        self._previous_samples[1:, touchdown] = self._previous_samples[:-1, touchdown]
+        self._previous[0, touchdown] = self._points[touchdown]
+        self._previous_samples[0, touchdown] = self._samples[touchdown]
+        self._samples[touchdown] = 0.0
+        self._samples[down] = np.minimum(self._samples[down] + 1.0, STANCE_AVERAGE_SAMPLES)
+        self._points[down] += (feet[down] - self._points[down]) / self._samples[down, None]
+        self._down = contact & (finite | self._down)   # a missing sample ends no stance
+        dt = float(t_s) - self._t_s
+        if dt <= 0.0:
+            return self.plane
+        self._t_s = float(t_s)
+        fit = fit_plane(*self.contact_points())
+        alpha = 1.0 if self.time_constant_s == 0.0 else \
+            float(-np.expm1(-dt / self.time_constant_s))
+        old = self.plane
+        height = old.height_at(fit.x_m, fit.y_m)
+        self.plane = GroundPlane(fit.x_m, fit.y_m, height + alpha * (fit.height_m - height),
+                                 old.slope_x + alpha * (fit.slope_x - old.slope_x),
+                                 old.slope_y + alpha * (fit.slope_y - old.slope_y))
         return self.plane
