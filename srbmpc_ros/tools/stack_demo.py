@@ -75,6 +75,8 @@ class Record:
     latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     loop: dict = field(default_factory=dict)     # sim_node's LoopStats summary
     recording: object = None        # tools/recorder.RecordingSummary with record_dir
+    # the sim's ground: the plane z = tan(slope_rad) x (sim_node slope_rad; 0: flat)
+    slope_rad: float = 0.0
 
 
 class Probe(Node):
@@ -216,6 +218,7 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0, *,
         counters = {node.get_name(): dict(node.counters) for node in stack.nodes}
         record = _record(probe, wall, counters)
         record.loop = sim_node.loop.summary()
+        record.slope_rad = float(getattr(getattr(sim_node, 'world', None), 'slope_rad', 0.0))
         if recorder is not None:
             recorder.settle(executor)
             record.recording = recorder.stop()
@@ -285,11 +288,38 @@ def _record(probe: Probe, wall: float, counters: dict) -> Record:
         wall_s=wall, counters=counters, latency_ms=probe.latencies_ms())
 
 
+#: summary()'s fall: the body below this fraction of the nominal height above the ground
+#: under it, or its z axis tilted more than FALL_TILT_DEG from the ground's normal
+FALL_HEIGHT_FRACTION = 0.6
+FALL_TILT_DEG = 20.0
+
+
+def ground_relative(p_world: np.ndarray, rpy: np.ndarray, slope_rad: float = 0.0):
+    """Height (K,) m of the body above the ground vertically below it and tilt (K,) deg of
+    its z axis from the ground's normal, on the sim's plane z = tan(slope_rad) x (uphill
+    towards +x), from positions p_world (K, 3) m and roll, pitch, yaw rpy (K, 3) rad (ZYX,
+    world <- body)."""
+    p, rpy = np.asarray(p_world, float), np.asarray(rpy, float)
+    height = p[:, 2] - np.tan(slope_rad) * p[:, 0]
+    r, q, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+    body_z = np.column_stack([np.cos(y) * np.sin(q) * np.cos(r) + np.sin(y) * np.sin(r),
+                              np.sin(y) * np.sin(q) * np.cos(r) - np.cos(y) * np.sin(r),
+                              np.cos(q) * np.cos(r)])
+    normal = np.array([-np.sin(slope_rad), 0.0, np.cos(slope_rad)])
+    return height, np.degrees(np.arccos(np.clip(body_z @ normal, -1.0, 1.0)))
+
+
 def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None) -> dict:
-    """Distance, mean speed, heights, falls, timeouts, QP failures, estimator errors."""
+    """Distance, mean speed, heights, falls, timeouts, QP failures, estimator errors.
+
+    fell: the body's height above the ground under it (record.slope_rad's plane) below
+    FALL_HEIGHT_FRACTION x nominal_height_m, or its tilt from the ground's normal above
+    FALL_TILT_DEG (on a slope, world z and world tilt would flag walking downhill / standing
+    along the slope). height_mean_m, height_min_m: world z."""
     p, t = record.p, record.t_s
-    fell = bool(np.any(p[:, 2] < 0.6 * nominal_height_m)
-                or np.any(np.abs(record.rpy[:, :2]) > np.deg2rad(20.0)))
+    above, tilt = ground_relative(p, record.rpy, record.slope_rad)
+    fell = bool(np.any(above < FALL_HEIGHT_FRACTION * nominal_height_m)
+                or np.any(tilt > FALL_TILT_DEG))
     ok = ~np.isnan(record.est_p[:, 0])
     distance = float(np.linalg.norm(p[-1, :2] - p[0, :2]))
     yaw = np.unwrap(record.rpy[:, 2])
@@ -301,6 +331,8 @@ def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None)
         'mean_yaw_rate_radps': float((yaw[-1] - yaw[0]) / (t[-1] - t[0])),
         'height_mean_m': float(p[:, 2].mean()), 'height_min_m': float(p[:, 2].min()),
         'max_roll_pitch_deg': float(np.degrees(np.abs(record.rpy[:, :2]).max())),
+        'height_above_ground_min_m': float(above.min()),
+        'max_tilt_to_ground_deg': float(tilt.max()),
         'fell': fell,
         'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
         'rejected': sum(v.get('rejected', 0) for v in c.values()),
