@@ -9,6 +9,7 @@ hands legs over between gaits) and builds the contact plan from it.
 """
 import functools
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 import yaml
@@ -51,6 +52,12 @@ class Gait:
     def has_swing(self) -> bool:
         """False for a stand (every leg in stance all the time)."""
         return self.swing_s > 0.0
+
+    def same_as(self, other: 'Gait') -> bool:
+        """The same preset with the same timing (name, stance_s, swing_s, offsets)."""
+        return (self.name == other.name and self.stance_s == other.stance_s
+                and self.swing_s == other.swing_s
+                and np.array_equal(self.offsets, other.offsets))
 
     def phase(self, t):
         """Phase in [0, 1) of each leg's cycle at time t (s) for the clock c = t / T: shape
@@ -134,3 +141,34 @@ def load_gait(name: str, overrides: dict | None = None) -> Gait:
     if name not in table:
         raise ConfigError(f'unknown gait {name!r}; known gaits: {sorted(table)}')
     return _gait_from_dict(name, {**table[name], **(overrides or {})})
+
+
+#: The stance and swing durations (s) a timing override (timed_gait) may set.
+STANCE_RANGE_S = (0.05, 2.0)
+SWING_RANGE_S = (0.05, 1.0)
+
+
+def timing_error(stance_s: float, swing_s: float) -> Optional[str]:
+    """Why a timing override is refused (None if it is fine): each of stance_s and swing_s
+    (s) is 0 (the preset's) or within STANCE_RANGE_S / SWING_RANGE_S."""
+    for name, value, (low, high) in (('stance_s', stance_s, STANCE_RANGE_S),
+                                     ('swing_s', swing_s, SWING_RANGE_S)):
+        if not (value == 0.0 or low <= value <= high):
+            return (f"{name} must be 0 (the gait preset's) or within [{low:g}, {high:g}] s, "
+                    f'got {value!r}')
+    return None
+
+
+def timed_gait(name: str, stance_s: float = 0.0, swing_s: float = 0.0) -> Gait:
+    """The preset `name` (load_gait) with its stance and swing durations (s) overridden
+    where non-zero; a gait without swing (the stand) is left as it is. Raises ConfigError
+    for an unknown name or a duration outside timing_error's ranges."""
+    reason = timing_error(float(stance_s), float(swing_s))
+    if reason:
+        raise ConfigError(f'gait {name!r}: {reason}')
+    gait = load_gait(name)
+    if not gait.has_swing:
+        return gait
+    overrides = {key: float(value) for key, value in (('stance_s', stance_s),
+                                                       ('swing_s', swing_s)) if value}
+    return load_gait(name, overrides) if overrides else gait

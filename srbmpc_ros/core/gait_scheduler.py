@@ -96,7 +96,9 @@ class GaitScheduler:
         (at once or at one of the legs' next events within a cycle, see
         core.gait_schedule.ContactSchedule.best_switch_ns); the plan names the new gait from
         then on. A new request replaces one not yet switched. An unknown name raises
-        ConfigError with the known ones; returns the gait."""
+        ConfigError with the known ones; returns the gait. A request for the gait running,
+        same name and timing (Gait.same_as), is dropped; one with the same name and another
+        timing (core.gait.timed_gait) switches like any other."""
         if isinstance(gait, str):
             gait = load_gait(gait)
         if not isinstance(gait, Gait):
@@ -119,7 +121,7 @@ class GaitScheduler:
         command = inputs.command.for_robot(self.robot)
         schedule = self.schedule
         if self._requested is not None and self._switch_ns is None:
-            if self._requested.name == schedule.gait.name:
+            if self._requested.same_as(schedule.gait):
                 self._requested = None
             else:
                 schedule.advance(t_ns, schedule.scale)

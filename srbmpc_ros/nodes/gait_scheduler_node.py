@@ -10,9 +10,11 @@ estimate and the joint states at or before the estimate's stamp, the contact fro
 last plan), so the footholds' heights follow a slope.
 The `gait` parameter switches the gait at run time (the scheduler hands the legs over at
 lift-off / touchdown, never dropping a stance leg mid-stance); the switch reaches the other
-nodes through the plan. While the body is far below the commanded height above that ground
-(a fall, a crouched start, a collapse while a node was gone) the plan is a stand until it is
-up again.
+nodes through the plan. `stance_s` and `swing_s` (0: the preset's, config/gaits.yaml) retime
+the gait the same way (core.gait.timed_gait; the stand keeps its own), from the next stride;
+a value outside core.gait's STANCE_RANGE_S / SWING_RANGE_S is refused with the reason.
+While the body is far below the commanded height above that ground (a fall, a crouched
+start, a collapse while a node was gone) the plan is a stand until it is up again.
 The `maneuver` parameter `flip` starts the back flip (core.flip_maneuver) at the next plan:
 plans named `flip` (the reference's contacts from that stamp, t0) and its footholds (the
 ramp feet in stance, the landing feet from the reference's body-relative landing offsets);
@@ -31,7 +33,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.flip_maneuver import FlipManeuver
 from ..core.flip_reference import FlipReference
-from ..core.gait import load_gait
+from ..core.gait import load_gait, timed_gait, timing_error
 from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
 from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
 from ..core.leg_kinematics import LegKinematics, joint_names
@@ -60,7 +62,7 @@ class GaitSchedulerNode(StackNode):
         self.ground = None            # GroundPlaneEstimator, from the first feet
         self._joints = {}             # stamp ns -> joint_states bytes (decoded at a tick)
         self.gait_name = p['gait']
-        self.scheduler = GaitScheduler(self.robot, load_gait(p['gait']), p['plan_step_s'],
+        self.scheduler = GaitScheduler(self.robot, self._commanded_gait(), p['plan_step_s'],
                                        p['plan_horizon_s'])
         self.step_ns = self.scheduler.step_ns
         self.command = Command(height_m=self.robot.nominal_height_m)
@@ -72,7 +74,8 @@ class GaitSchedulerNode(StackNode):
         self._flip = None              # FlipManeuver, loaded on the first request
         self._flip_t0 = None           # stamp (ns) of the running flip's first plan
         self._flip_requested = p['maneuver'] == 'flip'
-        self.counters.update(plans=0, gait_switches=0, recovery_stands=0, flips=0)
+        self.counters.update(plans=0, gait_switches=0, gait_retimings=0, recovery_stands=0,
+                             flips=0)
         self.rates.expect('published.contact_plan', 1.0 / p['plan_step_s'])
         self.pub_plan = self.advertise(JointTrajectory, 'contact_plan')
         self.pub_footholds = self.advertise(PoseArray, 'footholds')
@@ -81,7 +84,27 @@ class GaitSchedulerNode(StackNode):
         self.subscribe(Twist, 'cmd_vel', self.on_cmd_vel, raw=False)
         self.add_on_set_parameters_callback(self.on_parameters)
 
+    def _commanded_gait(self, gait: str | None = None, stance_s: float | None = None,
+                        swing_s: float | None = None):
+        """The commanded gait preset with the timing parameters (the given values instead of
+        the parameters'). Raises ConfigError (unknown gait, timing out of range)."""
+        p = self.params
+        return timed_gait(p['gait'] if gait is None else gait,
+                          p['stance_s'] if stance_s is None else stance_s,
+                          p['swing_s'] if swing_s is None else swing_s)
+
     def on_parameters(self, changes) -> SetParametersResult:
+        timing = {c.name: float(c.value) for c in changes if c.name in ('stance_s', 'swing_s')}
+        if timing:
+            reason = timing_error(timing.get('stance_s', self.params['stance_s']),
+                                  timing.get('swing_s', self.params['swing_s']))
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            if not any(c.name == 'gait' for c in changes):
+                gait = self._commanded_gait(self.gait_name, **timing)
+                if not self._recovering:            # else taken up once the body is up
+                    self.scheduler.request_gait(gait)
+                self.count('gait_retimings')
         for change in changes:
             if change.name == 'maneuver':
                 reason = parameters.check_choice(self.TABLE, 'maneuver', change.value)
@@ -97,7 +120,7 @@ class GaitSchedulerNode(StackNode):
                 if reason:
                     return SetParametersResult(successful=False, reason=reason)
                 try:
-                    gait = load_gait(change.value)
+                    gait = self._commanded_gait(change.value, **timing)
                     if not self._recovering:        # else taken up once the body is up
                         self.scheduler.request_gait(gait)
                 except ConfigError as err:
@@ -129,7 +152,7 @@ class GaitSchedulerNode(StackNode):
             self.scheduler.request_gait('stand')
         elif self._recovering and height > RECOVERED * command.height_m:
             self._recovering = False
-            self.scheduler.request_gait(self.gait_name)
+            self.scheduler.request_gait(self._commanded_gait(self.gait_name))
 
     def on_estimate(self, data: bytes) -> None:
         t = cv.stamp_of(data)
@@ -219,7 +242,9 @@ class GaitSchedulerNode(StackNode):
         self.ground.update(t / cv.NS_PER_S, feet, contact)
 
     def diagnostic_values(self) -> dict:
-        return {'gait': self.scheduler.gait.name, 'commanded_gait': self.gait_name,
+        gait = self.scheduler.gait
+        return {'gait': gait.name, 'commanded_gait': self.gait_name,
+                'stance_s': gait.stance_s, 'swing_s': gait.swing_s,
                 'recovering': self._recovering}
 
 

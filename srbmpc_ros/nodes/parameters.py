@@ -13,7 +13,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
-from ..core.gait import GAIT_NAMES
+from ..core.gait import GAIT_NAMES, STANCE_RANGE_S, SWING_RANGE_S
 from ..errors import ConfigError
 
 DOUBLE = ParameterType.PARAMETER_DOUBLE
@@ -193,6 +193,14 @@ SCHEDULER = (
     ROBOT, MODE, DIAGNOSTICS,
     Param('gait', STRING, 'trot', 'commanded gait (switchable at run time)', read_only=False,
           choices=GAIT_NAMES),
+    Param('stance_s', DOUBLE, 0.0, "stance duration (s) of the commanded gait from its next "
+          "stride; 0: the gait preset's (config/gaits.yaml); else within "
+          f'[{STANCE_RANGE_S[0]:g}, {STANCE_RANGE_S[1]:g}]; the stand keeps its own',
+          (0.0, STANCE_RANGE_S[1]), read_only=False),
+    Param('swing_s', DOUBLE, 0.0, "swing duration (s) of the commanded gait from its next "
+          "stride; 0: the gait preset's; else within "
+          f'[{SWING_RANGE_S[0]:g}, {SWING_RANGE_S[1]:g}]', (0.0, SWING_RANGE_S[1]),
+          read_only=False),
     Param('plan_step_s', DOUBLE, 0.02, 'contact plan sample step = its publication period (s)',
           (0.001, 0.1)),
     Param('plan_horizon_s', DOUBLE, 0.3, 'contact plan length (s)', (0.05, 5.0)),
