@@ -95,3 +95,69 @@ def test_gain_and_weight_changes_apply_at_the_next_tick_and_bad_values_are_refus
         if stack is not None:
             stack.destroy()
         rclpy.shutdown(context=context)
+
+
+class _PlanSpy:
+    """Stands in for the scheduler's contact_plan publisher: keeps every plan it sends."""
+
+    def __init__(self, publisher):
+        self.publisher, self.plans = publisher, []
+
+    def publish(self, data):
+        self.plans.append(cv.contact_plan_from_bytes(data))
+        self.publisher.publish(data)
+
+
+def test_a_stance_duration_change_retimes_the_plan_from_the_next_stride():
+    """stance_s changed while the stack trots: refused out of range (a reason, nothing
+    changes); accepted, the published plans' stances last the new 0.3 s from one stride on
+    (0.4 s before), no stance is cut shorter than that, and the robot keeps its height."""
+    from srbmpc_ros.core.gait import load_gait
+    from srbmpc_ros.core.robot import load_robot
+    trot, new_stance_s, step_s = load_gait('trot'), 0.3, 0.02
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    stack = None
+    try:
+        stack = Stack('sim', 'panther', context=context, overrides={'sim_node': [
+            Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9)]})
+        executor = make_executor('events', context)
+        for node in stack.nodes:
+            executor.add_node(node)
+        scheduler = stack.scheduler
+        spy = scheduler.pub_plan = _PlanSpy(scheduler.pub_plan)
+        _run_to(stack, executor, 0.42)
+        for value in (0.01, 5.0):          # below the range (the node's), above (ROS's)
+            refused = scheduler.set_parameters([Parameter('stance_s', Parameter.Type.DOUBLE,
+                                                          value)])[0]
+            assert not refused.successful and refused.reason, value
+            assert scheduler.get_parameter('stance_s').value == 0.0
+            assert scheduler.scheduler.gait.stance_s == trot.stance_s
+            assert scheduler.scheduler._requested is None
+        request_s = 0.42
+        assert scheduler.set_parameters([Parameter('stance_s', Parameter.Type.DOUBLE,
+                                                   new_stance_s)])[0].successful
+        _run_to(stack, executor, 1.7)
+        plans = spy.plans
+        t = np.array([p.t_ns for p in plans]) / 1e9
+        first = np.array([p.duration_s[0][p.stance[0]].min() if p.stance[0].any() else np.nan
+                          for p in plans])
+        late = t > request_s + trot.period_s
+        early = t < request_s
+        assert np.allclose(first[early][~np.isnan(first[early])], trot.stance_s), first[early]
+        assert np.allclose(first[late][~np.isnan(first[late])], new_stance_s), first[late]
+        # realized stances (each plan's first point): none shorter than the new stance
+        contact = np.array([p.stance[0] for p in plans])
+        for leg in range(4):
+            edges = np.flatnonzero(np.diff(contact[:, leg].astype(int)))
+            lengths = [t[b + 1] - t[a + 1] for a, b in zip(edges[:-1], edges[1:])
+                       if contact[a + 1, leg]]
+            assert lengths and min(lengths) >= new_stance_s - step_s - 1e-6, (leg, lengths)
+        assert scheduler.counters['gait_retimings'] == 1
+        assert scheduler.diagnostic_values()['stance_s'] == new_stance_s
+        z = stack.backend.world.ground_truth().p_world[2]
+        assert z > 0.8 * load_robot('panther').nominal_height_m, z
+    finally:
+        if stack is not None:
+            stack.destroy()
+        rclpy.shutdown(context=context)
