@@ -74,12 +74,11 @@ def fit_plane(points_world: np.ndarray, weights: np.ndarray | None = None) -> Gr
 
 
 #: Low-pass time constant (s) of the estimated plane (its gradient and its height).
-GROUND_TIME_CONSTANT_S = 0.1
-#: The samples of each foot the fit weighs: its current stance's (an exponential average once
-#: the stance has this many), then its previous stances' (newest first) up to this many.
-STANCE_AVERAGE_SAMPLES = 50
-#: The previous stances of each foot kept for the fit.
-PREVIOUS_STANCES = 1
+GROUND_TIME_CONSTANT_S = 0.2
+#: A foot's contact point averages its last this many stance samples (exponentially once its
+#: stance has this many); the fit weighs it by its count and its previous stance's point by
+#: the rest of this many.
+CONTACT_AVERAGE_SAMPLES = 8
 
 
 class GroundPlaneEstimator:
@@ -87,15 +86,19 @@ class GroundPlaneEstimator:
 
     reset(t_s, feet), update(t_s, feet_world (4, 3) m, contact (4,) bool) -> GroundPlane.
     A foot's contact point is the mean of its positions over its current stance (from its
-    touchdown; an exponential average once it has N = STANCE_AVERAGE_SAMPLES samples); a
-    swinging foot keeps its last stance's. Every update fits the weighted least-squares
-    plane (fit_plane) through each foot's current-stance point (weight: its sample count)
-    and its PREVIOUS_STANCES previous stances' points (newest first, each weighed by its
-    count until the foot's weights add up to N): a foot just down (one noisy sample) does
-    not tilt the plane alone, and a trot's diagonal pair does not decide the plane across
-    it (refitting each tick through the stance feet alone made the attitude reference
-    wobble by +-1.5 deg in the PyBullet trot).
-    The estimate then moves towards that fit with the first-order low pass of time constant
+    touchdown, an exponential average over N = CONTACT_AVERAGE_SAMPLES samples once it has
+    that many); a swinging foot keeps its last stance's. Every update fits the weighted
+    least-squares plane (fit_plane) through each foot's current-stance point (weight: its
+    sample count) and its previous stance's point (weight: N minus that, at most that
+    stance's count): a foot just down (one noisy sample) does not tilt the plane alone, and
+    a trot's diagonal pair does not decide the plane across it (refitting each tick through
+    the stance feet alone made the attitude reference wobble by +-1.5 deg in the PyBullet
+    trot).
+    The feet's frame may drift: on a slope the state estimator (its flat-ground foot height
+    measurement) lets feet that stand still sink in its odom frame. The mean vertical motion
+    of the feet in stance on two successive updates is taken as the frame's and moves every
+    stored point with it (a common shift: it never tilts the plane).
+    The estimate then moves towards the fit with the first-order low pass of time constant
     time_constant_s (0: none), alpha = 1 - exp(-dt / tau), dt the time since the last update
     (nothing is refitted when t_s did not advance): its gradient by alpha of the gap, its
     height at the fit's centroid by alpha of the gap there (so walking along a slope it does
@@ -119,35 +122,39 @@ class GroundPlaneEstimator:
             raise ConfigError(f'ground plane: feet must be finite with shape ({NUM_LEGS}, 3)')
         self._points = feet.copy()                 # current (last) stance's mean
         self._samples = np.ones(NUM_LEGS)
-        self._previous = np.broadcast_to(feet, (PREVIOUS_STANCES, NUM_LEGS, 3)).copy()
-        self._previous_samples = np.zeros((PREVIOUS_STANCES, NUM_LEGS))   # newest first
+        self._previous = feet.copy()               # the stance before
+        self._previous_samples = np.zeros(NUM_LEGS)
         self._down = np.ones(NUM_LEGS, dtype=bool)
+        self._last_feet = feet.copy()
         self._t_s = float(t_s)
         self.plane = fit_plane(self._points)
 
     def contact_points(self) -> tuple:
-        """((1 + PREVIOUS_STANCES) * 4, 3) points (each foot's current stance mean, then its
-        previous ones, newest first) and their weights in the fit."""
-        budget = np.maximum(STANCE_AVERAGE_SAMPLES - self._samples, 0.0)
-        before = np.cumsum(self._previous_samples, axis=0) - self._previous_samples
-        previous = np.clip(budget - before, 0.0, self._previous_samples)
-        return (np.vstack([self._points, self._previous.reshape(-1, 3)]),
-                np.concatenate([self._samples, previous.ravel()]))
+        """(8, 3) points (each foot's current, then previous stance mean, world m) and their
+        (8,) weights in the fit."""
+        previous = np.minimum(self._previous_samples,
+                              np.maximum(CONTACT_AVERAGE_SAMPLES - self._samples, 0.0))
+        return (np.vstack([self._points, self._previous]),
+                np.concatenate([self._samples, previous]))
 
     def update(self, t_s: float, feet_world: np.ndarray, contact: np.ndarray) -> GroundPlane:
         feet = np.asarray(feet_world, dtype=float)
         contact = np.asarray(contact, dtype=bool)
         finite = np.all(np.isfinite(feet), axis=1)
         down = contact & finite
+        still = down & self._down & np.all(np.isfinite(self._last_feet), axis=1)
+        if still.any():                            # the frame's drift since the last update
+            drift = float(np.mean(feet[still, 2] - self._last_feet[still, 2]))
+            self._points[:, 2] += drift
+            self._previous[:, 2] += drift
         touchdown = down & ~self._down
-        self._previous[1:, touchdown] = self._previous[:-1, touchdown]
-        self._previous_samples[1:, touchdown] = self._previous_samples[:-1, touchdown]
-        self._previous[0, touchdown] = self._points[touchdown]
-        self._previous_samples[0, touchdown] = self._samples[touchdown]
+        self._previous[touchdown] = self._points[touchdown]
+        self._previous_samples[touchdown] = self._samples[touchdown]
         self._samples[touchdown] = 0.0
-        self._samples[down] = np.minimum(self._samples[down] + 1.0, STANCE_AVERAGE_SAMPLES)
+        self._samples[down] = np.minimum(self._samples[down] + 1.0, CONTACT_AVERAGE_SAMPLES)
         self._points[down] += (feet[down] - self._points[down]) / self._samples[down, None]
         self._down = contact & (finite | self._down)   # a missing sample ends no stance
+        self._last_feet = np.where(finite[:, None], feet, np.nan)
         dt = float(t_s) - self._t_s
         if dt <= 0.0:
             return self.plane

@@ -87,7 +87,7 @@ def test_feet_on_a_line_give_no_slope_across_it_and_only_stance_feet_move_the_pl
     assert estimator.update(0.0, raised, np.zeros(4, bool)).height_m == 0.0   # all swinging
     assert estimator.update(0.02, raised, np.zeros(4, bool)).height_m == 0.0
     # all down, raised: the plane follows (low-passed, and the feet's earlier stance points
-    # weighed until their new stance has STANCE_AVERAGE_SAMPLES samples)
+    # weighed until their new stance has CONTACT_AVERAGE_SAMPLES samples)
     for t in np.arange(1, 76) * 0.02:
         plane = estimator.update(0.02 + t, raised, np.ones(4, bool))
     assert plane.height_at(0.0, 0.0) == pytest.approx(0.05, abs=1e-4)

@@ -102,8 +102,9 @@ def test_the_estimate_is_a_low_pass_of_the_fit():
     # 1 against their previous stance's (the reset's, weight 1)
     plane = estimator.update(0.1, raised, np.ones(4, bool))
     assert plane.height_m == pytest.approx(0.025 * -np.expm1(-0.05 / 0.1))
-    # the reset's stance goes on: its mean of the two samples (0 and 0.05)
+    # the reset's stance goes on and all four standing feet rose together: the frame moved
+    # (a common shift of every stored point), followed at once without the low pass
     immediate = GroundPlaneEstimator(feet, time_constant_s=0.0)
-    assert immediate.update(0.1, raised, np.ones(4, bool)).height_m == pytest.approx(0.025)
+    assert immediate.update(0.1, raised, np.ones(4, bool)).height_m == pytest.approx(0.05)
     with pytest.raises(ConfigError, match='time_constant_s'):
         GroundPlaneEstimator(feet, time_constant_s=-1.0)
