@@ -3,7 +3,9 @@
 # - stance_s, swing_s, offsets: leg i is in stance while (c - offset_i) mod 1 < stance_s / T,
 #   T = stance_s + swing_s, c the gait clock in cycles (core.gait_schedule runs it; the
 #   cycle shortens, duty kept, when foothold_gain T_stance |v| would pass the robot's
-#   foothold limit). Offsets are in LEGS order FL, FR, HL, HR.
+#   foothold limit). Offsets are in LEGS order FL, FR, HL, HR. The gait_scheduler_node's
+#   live stance_s / swing_s parameters (0: these) retime the running gait from its next
+#   stride (core.gait.timed_gait).
 # - mpc_dt_s, horizon: the MPC's step and horizon (core.locomotion.GaitMpc; a change rebuilds
 #   the QP). Gaits with flight phases run at 0.01 s: at 0.02 s the linearization, held over
 #   the horizon, went stale at the pitch/roll rates they reach.
