@@ -18,10 +18,9 @@ from typing import Dict, Sequence
 
 import numpy as np
 
-from ..core.footholds import Ground
 from ..core.gait import load_gait
 from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
-from ..core.ground_plane import GroundPlaneEstimator
+from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
 from ..core.leg_kinematics import LegKinematics, joint_names, joint_table
 from ..core.locomotion import GaitMpc, GaitMpcConfig, LocomotionInputs
@@ -69,7 +68,6 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
         fusion = SensorFusion(StateEstimator.from_robot(robot), FusionSettings(
             imu_period_s=1.0 / est['imu_rate_hz'], imu_timeout_s=est['imu_timeout_s']))
         gait = load_gait(sch['gait'])
-        ground = Ground(sch['slope_rad'])
         scheduler = GaitScheduler(robot, gait, sch['plan_step_s'], sch['plan_horizon_s'])
         plan_step_ns = scheduler.step_ns
         settings = MpcSettings(formulation=mpc_p['formulation'], solver=mpc_p['solver'],
@@ -105,12 +103,19 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
             estimate = fusion.add_joints(t_ns / NS_PER_S, js.q_rad, js.qd_radps, contact)
             if estimate is None:
                 raise RuntimeError(f'core_only: no estimate at t = {t_ns} ns')
+            # the scheduler's and the MPC's ground: a plane through the feet's contacts
+            feet = contact_points_world(estimate.p_world, estimate.R_world_body,
+                                        kinematics.foot_positions(js.q_rad), foot_radius)
+            if ground_plane is None:
+                ground_plane = GroundPlaneEstimator(feet)
+            elif t_ns >= plan_due or t_ns >= mpc_due:
+                ground_plane.update(t_ns / NS_PER_S, feet, contact)
             if t_ns >= plan_due:
                 if plan is None:
                     scheduler.reset(t_ns / NS_PER_S)
                 scheduled = scheduler.update(t_ns / NS_PER_S, SchedulerInputs(
                     estimate.p_world, estimate.v_world, estimate.R_world_body, command,
-                    ground))
+                    ground_plane.plane))
                 plan, footholds = scheduled.plan, scheduled.footholds_world
                 plan_due = t_ns + plan_step_ns
             if t_ns >= mpc_due:
@@ -119,13 +124,8 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
                 if not mpc_reset:
                     mpc.reset(t_ns / NS_PER_S, state)
                     mpc_reset = True
-                feet = estimate.p_world + kinematics.foot_positions(js.q_rad) @ \
-                    estimate.R_world_body.T - [0.0, 0.0, foot_radius]
-                if ground_plane is None:
-                    ground_plane = GroundPlaneEstimator(feet)
-                plane = ground_plane.update(t_ns / NS_PER_S, feet, plan.at(t_ns).contact)
                 out = mpc.update(t_ns / NS_PER_S, LocomotionInputs(
-                    state, feet, command, plan, footholds, plane))
+                    state, feet, command, plan, footholds, ground_plane.plane))
                 predicted = out.mpc.predicted_forces
                 if predicted is not None and np.all(np.isfinite(predicted)):
                     grf = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
