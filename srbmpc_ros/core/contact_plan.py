@@ -10,6 +10,7 @@ Reading a plan between its points (`sample`, `at`): the point before t with its 
 advanced; a stance or swing that ends before the next point hands over to that point's.
 This is exact as long as at most one stance/swing boundary lies between two points.
 """
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,11 +23,14 @@ NS_PER_S = 1_000_000_000
 @dataclass(frozen=True)
 class ContactState:
     """Contact at one time: contact (4,) bool; swing_progress (4,) in [0, 1] (0 in stance);
-    swing_duration_s (4,) (the current or next swing's duration, s)."""
+    swing_duration_s (4,) (the current or next swing's duration, s); stance_left_s (4,): a
+    stance leg's time to its lift-off when the plan shows it (inf: not within the plan, or
+    a stance with no end), 0 for a swing leg."""
 
     contact: np.ndarray
     swing_progress: np.ndarray
     swing_duration_s: np.ndarray
+    stance_left_s: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -92,31 +96,40 @@ class ContactPlan:
         if offset < 0 or offset >= self.horizon_ns:
             raise MessageError(f'time {t_ns} ns is outside the plan [{self.t_ns}, '
                                f'{self.t_ns + self.horizon_ns}) ns')
-        stance_rows, progress_rows, duration_rows, next_swing = self._lists()
+        stance_rows, progress_rows, duration_rows, next_swing, lift_rows = self._lists()
         k = offset // self.step_ns
         into_s = (offset - k * self.step_ns) / NS_PER_S
         left_s = self.step_ns / NS_PER_S - into_s
         has_next = k + 1 < len(stance_rows)
-        stance, swing_progress, swing_duration = [], [], []
+        stance, swing_progress, swing_duration, stance_left = [], [], [], []
         for i, (down, progress, duration) in enumerate(zip(stance_rows[k], progress_rows[k],
                                                            duration_rows[k])):
+            row = k
             progress += into_s / duration
             if progress >= 1.0 - 1e-9 and has_next:        # the phase ended: hand over
+                row = k + 1
                 down, duration = stance_rows[k + 1][i], duration_rows[k + 1][i]
                 progress = progress_rows[k + 1][i] - left_s / duration
             progress = min(max(progress, 0.0), 1.0)
             stance.append(down)
             swing_progress.append(0.0 if down else progress)
             swing_duration.append(next_swing[i] if down else duration)
+            # a stance ends in the plan when a later point has the leg in swing
+            stance_left.append(((1.0 - progress) * duration if lift_rows[row][i] else math.inf)
+                               if down else 0.0)
         return ContactState(np.array(stance, dtype=bool), np.array(swing_progress),
-                            np.array(swing_duration))
+                            np.array(swing_duration), np.array(stance_left))
 
     def _lists(self):
-        """stance, progress, duration as nested lists and next_swing_s (once per plan)."""
+        """stance, progress, duration as nested lists, next_swing_s and, per point and leg,
+        whether a later point has the leg in swing (once per plan)."""
         cached = self.__dict__.get('_cached_lists')
         if cached is None:
+            swing = ~np.asarray(self.stance, dtype=bool)
+            later = np.zeros_like(swing)
+            later[:-1] = np.flip(np.logical_or.accumulate(np.flip(swing[1:], 0), 0), 0)
             cached = (self.stance.tolist(), self.progress.tolist(), self.duration_s.tolist(),
-                      self.next_swing_s().tolist())
+                      self.next_swing_s().tolist(), later.tolist())
             object.__setattr__(self, '_cached_lists', cached)
         return cached
 

@@ -16,7 +16,7 @@ Measurements per leg i (r_i = foot_position_i(q), the foot in the body frame):
                                              velocity, and does not slide),
     feet_i,z = ground_height + foot_radius   (stance: the foot is on flat ground),
 with the last two weighted by the contact trust c_i in [0, 1] (variance / c_i; c_i = 0
-drops them; see stance_trust for the ramp at touch-down and lift-off) and dropped for a leg
+drops them; core.contact_trust ramps it at touch-down and lift-off) and dropped for a leg
 whose velocity measurement fails a chi-square gate against the prediction (a planned stance
 foot that is still moving: late touch-down, early lift-off, slip).
 """
@@ -111,6 +111,7 @@ class EstimatorSettings:
     foot_velocity_std_mps: float = 0.05        # kinematics: encoder velocity, w noise
     foot_height_std_m: float = 0.01            # flat-ground assumption
     velocity_gate_chi2: float = 16.0           # 3 dof, 99.9 %: reject moving "stance" feet
+    contact_trust_ramp_s: float = 0.02         # core.contact_trust: stance trust ramp (s)
     ground_height_m: float = 0.0               # world z of the ground under the feet
     initial_position_std_m: float = 0.01
     initial_velocity_std_mps: float = 0.1

@@ -3,10 +3,12 @@ front of core.state_estimator).
 
 Subscribes joint_states, imu/data (best effort in realtime: IMU drivers publish sensor-data
 QoS; a best-effort subscription accepts reliable publishers too), contact_plan (which feet
-are down); publishes state_estimate (REP 105: pose in odom, twist in the body frame), one
-per joint_states sample, stamped with it. The IMU and the encoders may have their own stamps,
-rates and latencies: the filter propagates on the IMU samples and corrects with the leg
-kinematics at each joint-state stamp (late, out-of-order and missing samples are counted).
+are down; each planned stance is trusted with a ramp at touch-down and lift-off,
+core.contact_trust, over the description's estimator contact_trust_ramp_s); publishes
+state_estimate (REP 105: pose in odom, twist in the body frame), one per joint_states sample,
+stamped with it. The IMU and the encoders may have their own stamps, rates and latencies: the
+filter propagates on the IMU samples and corrects with the leg kinematics at each joint-state
+stamp (late, out-of-order and missing samples are counted).
 Lock-step: the estimate for t waits for an IMU sample at or after t and the newest plan
 stamped before t; realtime: it is computed as soon as the joint state arrives.
 source ground_truth (evaluation only, e.g. the flip in PyBullet): no filter; the estimate of
@@ -21,6 +23,7 @@ from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.contact_trust import ContactTrust
 from ..core.leg_kinematics import joint_names
 from ..core.robot import load_robot
 from ..core.sensor_fusion import FusionSettings, SensorFusion
@@ -44,6 +47,7 @@ class StateEstimatorNode(StackNode):
         self._robot_noise = estimator.settings          # the description's: for 0 values
         estimator.set_settings(self._noise(p))
         self.fusion = SensorFusion(estimator, self._fusion_settings())
+        self.trust = ContactTrust(self._robot_noise.contact_trust_ramp_s)
         self.codec = cv.JointCodec(joint_names())
         self.plans = PeriodicInput(strict=True)
         self._joints = []                  # lock-step: joint states waiting for their inputs
@@ -146,11 +150,12 @@ class StateEstimatorNode(StackNode):
 
     # ---- the estimate --------------------------------------------------------------------
     def _contact(self, t_ns: int) -> np.ndarray:
+        """(4,) stance trust from the plan (core.contact_trust); all feet down without one."""
         plan = self.plans.at(t_ns) if self.lockstep else self.plans.newest()
         if plan is not None and plan.t_ns <= t_ns < plan.t_ns + plan.horizon_ns:
-            return plan.at(t_ns).contact
+            return self.trust.update(t_ns / cv.NS_PER_S, plan.at(t_ns))
         self.count('no_plan')
-        return np.ones(4, dtype=bool)
+        return np.ones(4)
 
     def _estimate(self, state) -> None:
         t_ns = state.t_ns
