@@ -9,7 +9,11 @@ Judged on the simulator's ground truth (ground_truth/odom) at every sample:
   ramps from rest at 1 m/s^2, in cmd_vel steps of 0.1 s);
 - the gait ran: zero lock-step timeouts, zero QP failures, no recovery stand of the
   scheduler (the body never sank below its recovery height), and the MPC ticked at the
-  gait preset's step (its tick count within 2 % of duration / mpc_dt_s).
+  gait preset's step (its tick count within 2 % of duration / mpc_dt_s);
+- the estimate held: RMS error of the estimated velocity under 0.05 m/s (the stack's
+  estimator threshold, issue 4; in the bound at 1 m/s, feet touching down late or lifting
+  early made its forward part 0.086 m/s after 1 s, 0.42 m/s at worst, before the estimator
+  ramped its trust in each planned stance, core.contact_trust).
 Speeds: trot and bound 1.0 m/s (issue 9, item 3), the others moderate: pace 0.4, gallop 0.8
 (the single-rigid-body test's speeds), pronk and crawl 0.3 m/s.
 """
@@ -22,7 +26,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
-from srbmpc_ros.tools.stack_demo import Scenario, run_stack  # noqa: E402
+from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
 
 NOMINAL_HEIGHT_M = load_robot('panther').nominal_height_m
 MIN_HEIGHT_FRACTION = 0.5
@@ -32,6 +36,7 @@ RAMP_MPS2 = 1.0
 RAMP_STEP_S = 0.1
 TICK_TOLERANCE = 0.02
 STANDING_SPEED_MPS = 0.02       # "standing": mean speed of the last 0.5 s below this
+ESTIMATOR_VELOCITY_RMS_MPS = 0.05
 
 
 def ramp(vx: float, start_s: float = 0.0):
@@ -59,6 +64,8 @@ def judge(record) -> dict:
         'qp_failures': c['mpc_node'].get('qp_failures', 0),
         'recovery_stands': c['gait_scheduler_node'].get('recovery_stands', 0),
         'mpc_ticks': c['mpc_node'].get('ticks', 0),
+        'estimator_velocity_rms_mps': summary(record, NOMINAL_HEIGHT_M)[
+            'estimator_velocity_rms_mps'],
     }
 
 
@@ -70,6 +77,7 @@ def assert_no_fall(s: dict) -> None:
 def assert_clean(s: dict) -> None:
     assert s['timeouts'] == 0 and s['qp_failures'] == 0, s
     assert s['recovery_stands'] == 0, s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
 
 
 def test_stand_holds_still():
