@@ -357,3 +357,17 @@ def test_pybullet_enforces_the_robot_descriptions_joint_ranges():
             reached[name] = float(world.joint_state().q_rad[0])
     assert reached['panther'] == pytest.approx(0.7, abs=0.02)
     assert reached['panther_flip'] == pytest.approx(1.8, abs=0.02)
+
+
+@pytest.mark.parametrize('torque_nm, stop_rad', [(-10.0, 0.4), (10.0, 2.7)])
+def test_joint_ranges_are_in_the_joint_angles_the_encoders_count(torque_nm, stop_rad):
+    """mini_cheetah's knee (axis_sign -1; URDF continuous) stands at +1.56 rad and stops at
+    its description's 0.4 and 2.7 rad: the ranges are not flipped by axis_sign (flipped,
+    the standing knee was outside its range and the robot blew up at the first step)."""
+    with PyBulletWorld('mini_cheetah', imu_noise=ImuNoise.perfect()) as world:
+        effort = np.zeros(12)
+        effort[2] = torque_nm                                   # FL_knee
+        command = JointCommand(effort, np.zeros(12), np.zeros(12), np.zeros(12), np.zeros(12))
+        for _ in range(1500):
+            world.step(command)
+        assert float(world.joint_state().q_rad[2]) == pytest.approx(stop_rad, abs=0.02)
