@@ -9,9 +9,10 @@ Per leg i, with the body estimate (p, v world; R world <- body; w body), q, qd t
 joints, r = FK(q) and J = dFK/dq (body frame):
 - stance: effort = -J^T R^T f_i (f_i world, from the MPC); gains kp = 0 and kd =
           stance_joint_kd towards the joint velocity that keeps the foot still on the ground,
-          qd_des = J^-1 (-R^T v - w x r) (damping applied by the backend acts on slip only;
-          towards qd = 0 it would brake the leg as the body moves over it, about 1 N m at
-          10 rad/s, and bend the force out of the friction cone when the MPC's is small);
+          qd_des = s J^-1 (-R^T v - w x r), s = stance_damping_no_slip (1: damping applied
+          by the backend acts on slip only; towards qd = 0, s = 0, it brakes the leg as the
+          body moves over it, about 1 N m at 10 rad/s, and bends the force out of the
+          friction cone when the MPC's is small, but damps the body over its feet);
           a force beyond the torque limits is scaled down as a whole (all joints of the leg
           by the same factor), so it keeps its direction and stays in the friction cone;
 - swing:  p_d, v_d from core.swing (world frame, lift-off point -> foothold + foot radius);
@@ -48,6 +49,10 @@ class LegControllerGains:
     swing_joint_kp: float = 5.0
     swing_joint_kd: float = 0.2
     stance_joint_kd: float = 0.1
+    # stance damping target: this fraction of the no-slip joint velocity (1: damping acts on
+    # slip only; 0: towards qd = 0, which also damps the body's motion over the feet, as a
+    # robot whose stand needs joint damping, e.g. mini_cheetah at stance_joint_kd 2.0, does)
+    stance_damping_no_slip: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm'):
@@ -61,6 +66,9 @@ class LegControllerGains:
             if not (np.isfinite(value) and value >= 0.0):
                 raise ConfigError(f'leg controller {name} must be finite and >= 0, got '
                                   f'{value!r}')
+        if not 0.0 <= self.stance_damping_no_slip <= 1.0:
+            raise ConfigError(f'leg controller stance_damping_no_slip must be in [0, 1], got '
+                              f'{self.stance_damping_no_slip!r}')
 
     @staticmethod
     def from_robot(robot: RobotModel) -> 'LegControllerGains':
@@ -162,15 +170,16 @@ class LegController:
         q_des = q.reshape(NUM_LEGS, 3).copy()
         qd_des = np.zeros((NUM_LEGS, 3))
         swing = ~contact
-        if contact.any():
+        if contact.any() and g.stance_damping_no_slip > 0.0:
             # stance damping towards the joint velocity that keeps the foot still on the
             # ground: v_foot,body = -R^T v - w x r (not towards zero joint velocity, which
-            # brakes the leg and bends its force out of the friction cone at speed)
+            # brakes the leg and bends its force out of the friction cone at speed), times
+            # stance_damping_no_slip
             legs = np.flatnonzero(contact)
             w = np.asarray(x.w_body, dtype=float)
             still = -np.asarray(x.v_world, dtype=float) @ R - feet[legs] @ so3.hat(w).T
-            qd_des[legs] = np.clip(so3.solve3(J[legs], still), -STANCE_QD_LIMIT_RADPS,
-                                   STANCE_QD_LIMIT_RADPS)
+            qd_des[legs] = np.clip(g.stance_damping_no_slip * so3.solve3(J[legs], still),
+                                   -STANCE_QD_LIMIT_RADPS, STANCE_QD_LIMIT_RADPS)
         starting = swing & ~self._swinging
         if starting.any():
             self._lift_off[starting] = p + feet[starting] @ R.T

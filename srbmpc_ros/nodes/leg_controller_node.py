@@ -39,7 +39,7 @@ from .node_base import StackNode, run
 
 #: live-tunable gains: parameter name -> LegControllerGains field
 GAIN_PARAMETERS = ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm', 'swing_joint_kp',
-                   'swing_joint_kd', 'stance_joint_kd')
+                   'swing_joint_kd', 'stance_joint_kd', 'stance_damping_no_slip')
 
 
 def _parameter_value(value):

@@ -271,6 +271,9 @@ LEG_CONTROLLER = (
           'robot description', (0.0, 20.0), read_only=False),
     Param('stance_joint_kd', DOUBLE, None, 'stance joint damping (N m s/rad); default: the '
           'robot description', (0.0, 20.0), read_only=False),
+    Param('stance_damping_no_slip', DOUBLE, None, 'stance damping target: this fraction of '
+          'the joint velocity that keeps the foot still (1: damps slip only; 0: towards '
+          'rest); default: the robot description', (0.0, 1.0), read_only=False),
 )
 
 BRINGUP = (

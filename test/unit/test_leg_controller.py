@@ -1,11 +1,13 @@
 """core.leg_controller: stance law, swing start, limits, no NaN."""
 import numpy as np
+import pytest
 
 from srbmpc_ros.core.joint_command import command_torque
 from srbmpc_ros.core.leg_controller import LegController, LegControllerGains, LegInputs
 from srbmpc_ros.core.leg_kinematics import (LegKinematics, joint_table, nominal_joint_angles,
                                             stance_torques)
 from srbmpc_ros.core.robot import load_robot
+from srbmpc_ros.errors import ConfigError
 
 ROBOT = load_robot('panther')
 KIN = LegKinematics.from_robot(ROBOT)
@@ -111,6 +113,21 @@ def test_stance_damping_acts_on_slip_only():
     slip = qd_still.reshape(-1) + 1.0
     np.testing.assert_allclose(_applied(command, qd=slip), expected - GAINS.stance_joint_kd,
                                atol=1e-9)
+
+
+def test_stance_damping_no_slip_zero_damps_towards_rest_and_bad_values_are_refused():
+    """stance_damping_no_slip 0 (a robot whose stand needs joint damping): the target is
+    qd = 0, so the body moving over a still foot is damped; outside [0, 1] a ConfigError."""
+    gains = GAINS.with_values(stance_damping_no_slip=0.0)
+    controller = LegController(KIN, gains, 0.015, LIMITS)
+    x = _inputs(np.ones(4, bool), np.tile([2.0, 1.0, 14.0], (4, 1)))
+    x = LegInputs(x.q_rad, x.qd_radps, x.p_world, np.array([0.8, -0.1, 0.2]), x.R_world_body,
+                  np.array([0.3, -1.0, 0.5]), x.contact, x.swing_progress,
+                  x.swing_duration_s, x.footholds_world, x.forces_world)
+    np.testing.assert_array_equal(controller.update(0.0, x).command.qd_des_radps, 0.0)
+    for bad in (-0.1, 1.5, float('nan')):
+        with pytest.raises(ConfigError, match='stance_damping_no_slip'):
+            GAINS.with_values(stance_damping_no_slip=bad)
 
 
 def test_a_stance_force_beyond_the_torque_limits_keeps_its_direction():
