@@ -136,14 +136,11 @@ def test_standing_start_rolled_25_degrees_with_the_feet_on_the_ground():
     assert np.abs(record.p[:, 2] - NOMINAL_M).max() <= ROLLED_HEIGHT_TOL_M, m
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'not met yet: 0.062 m/s at 1.0 s after the push (under 0.05 from 1.03 s), no fall. The '
-    "PyBullet bound's own lateral velocity swings 0.04 m/s (about 1 deg of roll) before the "
-    'push, and it returns from 10.5 cm off its line to 6.3 cm in that second (the SRB: 7.2 '
-    'to 0.7 cm); bound quality is issue 9 item 2'))
 def test_a_50_newton_lateral_push_mid_bound():
     """bound_push: the bound ramping to 1.0 m/s over 1.5 s (the scenario's keyframes are
-    interpolated; here a 0.1 s staircase), 50 N sideways for 0.1 s at 3 s."""
+    interpolated; here a 0.1 s staircase), 50 N sideways for 0.1 s at 3 s. (0.062 m/s at
+    1 s after the push, a strict xfail, until the leg controller damped stance legs towards
+    the no-slip velocity and the estimator ramped its contact trust: 0.040 m/s.)"""
     push_t, push_s = 3.0, 0.1
     ramp = [(0.1 * k, min(1.0, 0.1 * k / 1.5), 0.0, 0.0) for k in range(16)]
     record, m = _run(5.0, gait='bound', commands=ramp, pushes=[(push_t, (0.0, 50.0, 0.0))])
