@@ -18,6 +18,7 @@ from typing import Dict, Sequence
 
 import numpy as np
 
+from ..core.contact_trust import ContactTrust
 from ..core.gait import load_gait
 from ..core.gait_scheduler import GaitScheduler, SchedulerInputs
 from ..core.ground_plane import GroundPlaneEstimator, contact_points_world
@@ -65,7 +66,9 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
         js_steps = _steps(dt, sim['joint_state_rate_hz'])
         imu_steps = _steps(dt, sim['imu_rate_hz'])
         truth_steps = _steps(dt, sim['ground_truth_rate_hz'])
-        fusion = SensorFusion(StateEstimator.from_robot(robot), FusionSettings(
+        estimator = StateEstimator.from_robot(robot)
+        trust = ContactTrust(estimator.settings.contact_trust_ramp_s)
+        fusion = SensorFusion(estimator, FusionSettings(
             imu_period_s=1.0 / est['imu_rate_hz'], imu_timeout_s=est['imu_timeout_s']))
         gait = load_gait(sch['gait'])
         scheduler = GaitScheduler(robot, gait, sch['plan_step_s'], sch['plan_horizon_s'])
@@ -96,11 +99,12 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
             wall0 = time.monotonic()
             fusion.add_imu(world.imu())
             js = world.joint_state()
-            # the estimator: contact from the plan stamped before t (all feet without one)
-            contact = np.ones(4, dtype=bool)
+            # the estimator: stance trust from the plan stamped before t (all feet without one)
+            contact, trusted = np.ones(4, dtype=bool), np.ones(4)
             if plan is not None and plan.t_ns < t_ns < plan.t_ns + plan.horizon_ns:
-                contact = plan.at(t_ns).contact
-            estimate = fusion.add_joints(t_ns / NS_PER_S, js.q_rad, js.qd_radps, contact)
+                planned = plan.at(t_ns)
+                contact, trusted = planned.contact, trust.update(t_ns / NS_PER_S, planned)
+            estimate = fusion.add_joints(t_ns / NS_PER_S, js.q_rad, js.qd_radps, trusted)
             if estimate is None:
                 raise RuntimeError(f'core_only: no estimate at t = {t_ns} ns')
             # the scheduler's and the MPC's ground: a plane through the feet's contacts
