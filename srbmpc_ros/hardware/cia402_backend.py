@@ -5,7 +5,8 @@ Per cycle and bus: RPDO1 (controlword + target torque) of each drive, the master
 before it answers), then SYNC; the drives answer with TPDO1(/TPDO2) read in the next cycle
 (one cycle of lag), sampled at the SYNC. Each drive's heartbeat is consumed. With the
 compact layout the joint velocity is differentiated on the host from successive positions
-over the SYNC period.
+over the time between the SYNCs they answer (the host's cycle times: a late or skipped cycle
+spans what the joint really moved over, not a nominal period).
 """
 import time
 from typing import Dict, List, Optional, Sequence
@@ -48,7 +49,8 @@ class Cia402Backend(DriveBackend):
         self.drive_state = [c.DriveState.UNKNOWN] * self.n
         self.counts = np.zeros(self.n, dtype=np.int64)
         self._prev_counts: List[Optional[int]] = [None] * self.n
-        self._since_prev = np.ones(self.n, dtype=int)
+        #: the SYNC time (host clock, s) each joint's last decoded position answered
+        self._prev_sample_s: List[Optional[float]] = [None] * self.n
         self.last_emcy: List[str] = [''] * self.n
         self._emcy_fault: List[Optional[str]] = [None] * self.n
         self._rebooted: List[Optional[str]] = [None] * self.n
@@ -77,7 +79,7 @@ class Cia402Backend(DriveBackend):
             j = self.index[joint.name]
             self.machines[j] = c.HostStateMachine()
             self.drive_state[j] = c.DriveState.UNKNOWN    # until its first TPDO says
-            self._prev_counts[j] = None
+            self._prev_counts[j] = self._prev_sample_s[j] = None
             self.last_heartbeat_s[j] = np.nan     # set to the first read's time
             self._rebooted[j] = None
         worker.take_events()                      # boot-up frames and SDO answers
@@ -141,7 +143,6 @@ class Cia402Backend(DriveBackend):
             for item in worker.take_events():
                 self._event(channel, item)
         sample_t_s = self._count_fresh(fresh, t_s)
-        self._since_prev = np.where(fresh, 1, self._since_prev + 1)
         bus_faults = self._bus_faults_per_joint()
         faults: List[Optional[str]] = []
         for j in range(self.n):
@@ -157,12 +158,18 @@ class Cia402Backend(DriveBackend):
         self.counts[j] = counts
         self.q[j] = c.joint_position(joint, counts)
         self.tau[j] = c.joint_torque(joint, permille)
+        sample_s = self._written_s               # the SYNC this answer sampled at
         if velocity is not None:
             self.qd[j] = c.joint_velocity(joint, velocity)
-        elif self._prev_counts[j] is not None:   # host-side differentiation (documented)
-            dt = self.period_s * self._since_prev[j]
-            self.qd[j] = c.joint_velocity(joint, (counts - self._prev_counts[j]) / dt)
+        elif self._prev_counts[j] is not None and self._prev_sample_s[j] is not None \
+                and sample_s is not None:        # host-side differentiation (documented)
+            dt = sample_s - self._prev_sample_s[j]
+            # dt <= 0: two SYNCs at one reading of a stepped clock (a simulator's): nothing
+            # moved in between, the velocity stands
+            if dt > 0.0:
+                self.qd[j] = c.joint_velocity(joint, (counts - self._prev_counts[j]) / dt)
         self._prev_counts[j] = counts
+        self._prev_sample_s[j] = sample_s
 
     def _event(self, channel: str, item) -> None:
         if item.is_error_frame:

@@ -10,7 +10,12 @@ clock, time.monotonic). A clock that runs at `time_scale` of the wall clock (the
 hardware-in-the-loop plant's time at its real_time_factor, nodes/hil_plant.py) works the
 same: a sleep to a deadline waits (deadline - clock()) / time_scale wall seconds and looks
 again until the clock has reached it, so a plant that falls behind its pace holds the cycle
-and the watchdog with it (they judge the plant's time, never the wall's).
+and the watchdog with it (they judge the plant's time, never the wall's). Such a clock moves
+in steps (one physics step at a time) and lags its pace by up to a step: after the first
+sleep the runner looks again every 1/SLEEP_SLICES of a period (wall: period / time_scale /
+SLEEP_SLICES) rather than sleeping a whole period again, which would miss the step that was
+just about to come; and it never steps twice at one reading of the clock (a late cycle
+whose successor's deadline has already come waits for the clock to move on).
 
 Death (with `on_dead`): an exception in the step is reported at once from the cycle thread;
 a stall is found by a watchdog thread that wakes every period and counts its wake-ups at
@@ -29,6 +34,9 @@ from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
+
+#: looks at the clock per period once a first sleep to a deadline fell short (see above)
+SLEEP_SLICES = 10
 
 
 @dataclass(frozen=True)
@@ -151,17 +159,22 @@ class CycleRunner:
             if delay < -self.period_s:
                 self.recorder.overruns += 1
                 deadline = self._clock()
-            elif delay > 0 and not self._sleep_until(deadline):
+            # a stepped clock that has not moved since this step began: wait until it does
+            deadline = max(deadline, np.nextafter(now, np.inf))
+            if deadline > self._clock() and not self._sleep_until(deadline):
                 return
 
     def _sleep_until(self, deadline_s: float) -> bool:
         """Sleep until `clock` reaches deadline_s (wall slices converted by time_scale);
         False when stopped meanwhile."""
+        slice_s = None                     # the first sleep: the whole remaining time
         while True:
             remaining = deadline_s - self._clock()
             if remaining <= 0.0 or self._stop.is_set():
                 return not self._stop.is_set()
-            time.sleep(remaining / self.time_scale)
+            wall_s = remaining / self.time_scale
+            time.sleep(wall_s if slice_s is None else min(wall_s, slice_s))
+            slice_s = self.period_s / self.time_scale / SLEEP_SLICES
 
     def _watch(self) -> None:
         while True:

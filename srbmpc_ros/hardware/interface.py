@@ -22,6 +22,7 @@ is a tilt fault. A dead control cycle (`cycle_died`, from the CycleRunner's watc
 FAULT at once without waiting for the cycle's lock; the drives, no longer hearing the host,
 reach their safe state by their own timeout (HardwareConfig.drive_timeout_s <= 20 ms).
 """
+import contextlib
 import threading
 import time
 from dataclasses import dataclass
@@ -161,9 +162,12 @@ class HardwareInterface:
     # --- the cycle -------------------------------------------------------------------------
     def cycle(self, t_s: Optional[float] = None) -> None:
         """One control cycle (see the module docstring). Does nothing once the cycle was
-        declared dead (a stalled cycle that resumes must not drive the robot again)."""
-        t = self._clock() if t_s is None else t_s
+        declared dead (a stalled cycle that resumes must not drive the robot again).
+        t_s None: the clock is read once the cycle holds its lock, just before it reads and
+        writes the drives (so the SYNC's time is the time it goes out, and a simulator
+        advancing in `between_cycles` never moves on between the two)."""
         with self._lock:
+            t = self._clock() if t_s is None else t_s
             if self.cycle_fault:
                 return
             self.recorder.record(t)
@@ -184,6 +188,15 @@ class HardwareInterface:
             self._tau_out = targets.effort_nm
             if not self.cycle_fault:
                 self.backend.write(t, out.modes, targets)
+
+    @contextlib.contextmanager
+    def between_cycles(self):
+        """A context in which no control cycle runs (it holds the cycle's lock). A simulator
+        that is the drives' motors (the realtime hardware-in-the-loop plant) advances its
+        time and joint state there: a SYNC that went out at one reading of its clock is then
+        answered with the joint state of that time, as a drive samples at the SYNC."""
+        with self._lock:
+            yield
 
     def cycle_died(self, reason: str) -> None:
         """The control cycle is dead (the CycleRunner's watchdog: an exception, or a stall).

@@ -147,7 +147,10 @@ class HardwareInterfaceNode(Node):
             # deadline while another thread of this process runs Python, would wait that
             # long for every turn (several cycles at 1 kHz)
             sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
-            self.runner = CycleRunner(self.hardware.cycle, p['rate_hz'], clock=clock,
+            # the interface reads its clock once it holds the cycle's lock (HardwareInterface
+            # .cycle), not the runner's wake-up time: see between_cycles
+            self.runner = CycleRunner(lambda _t: self.hardware.cycle(), p['rate_hz'],
+                                      clock=clock,
                                       on_dead=self._on_cycle_dead,
                                       stall_cycles=p['cycle_stall_cycles'],
                                       time_scale=self._time_scale)

@@ -151,12 +151,23 @@ class PlantPacer:
     def _tick(self) -> None:
         """One physics period of plant time: the drives handle what they have received
         (at this time, before the physics moves on), then the preroll's step or the
-        physics'."""
-        self.plant.hw_node.emulated.poll()
-        if self.started:
+        physics'. The physics step and the clock's advance happen between two CAN cycles
+        (HardwareInterface.between_cycles): a SYNC that went out at clock t is answered
+        with the joints at t, as a drive samples at the SYNC (otherwise a cycle running
+        during a step would label the next step's joints t and the host's differentiated
+        velocity would jump: 0, then twice the speed)."""
+        hw = self.plant.hw_node.hardware
+        if not self.started:
+            self.plant.hw_node.emulated.poll()
+            self._preroll_step()                # may enable: takes the lock itself
+            self._advance_clock()
+            return
+        with hw.between_cycles():
+            self.plant.hw_node.emulated.poll()
             self._physics_step()
-        else:
-            self._preroll_step()
+            self._advance_clock()
+
+    def _advance_clock(self) -> None:
         self.steps += 1
         self.clock_s = self.steps * self.dt_s
 
