@@ -4,6 +4,10 @@ and master-heartbeat consumer with its 0x6007 reaction), a pure frame handler.
 `handle(arbitration_id, data, t_s)` and `tick(t_s)` return the frames to send; t_s is the
 emulator's clock (emulators.EmulatedBus passes it: the wall clock, or a simulator's time in
 lock-step). Motor state is motor side (rad, rad/s, N m) in a motor model from motor_models.
+At each SYNC the motor model advances by the time since the previous SYNC on that clock (as a
+motor moves in real time between two samples; at most MAX_SYNC_GAP_PERIODS interpolation
+periods, the first SYNC one period), so a host that differentiates positions over its SYNC
+times reads the model's speed also when its cycle jitters.
 """
 import math
 import struct
@@ -14,6 +18,8 @@ from . import sdo
 from .motor_models import SimpleMotor
 
 Frame = Tuple[int, bytes]
+#: the longest step (interpolation periods) a motor model takes between two SYNCs
+MAX_SYNC_GAP_PERIODS = 10
 #: states in which the power stage gives no torque (the safe states of a lost host)
 SAFE_STATES = (c.DriveState.FAULT, c.DriveState.SWITCH_ON_DISABLED,
                c.DriveState.READY_TO_SWITCH_ON, c.DriveState.SWITCHED_ON)
@@ -74,6 +80,7 @@ class Cia402DriveEmulator:
         self.nmt = 'pre-operational'
         self.fsa = c.DriveState.SWITCH_ON_DISABLED
         self.sync_count = 0
+        self._last_sync_s: Optional[float] = None     # emulator clock
         self._od: Dict[Tuple[int, int], int] = {}
         self._layout_cache = None
         self._pending_rpdo: Dict[int, bytes] = {}
@@ -89,6 +96,7 @@ class Cia402DriveEmulator:
     # --- object dictionary -----------------------------------------------------------------
     def _reset_od(self, communication_only: bool) -> None:
         self._layout_cache = None
+        self._last_sync_s = None
         for key, (default, _size, _signed) in _OD_SPEC.items():
             if not communication_only or 0x1000 <= key[0] < 0x2000:
                 self._od[key] = default
@@ -152,7 +160,7 @@ class Cia402DriveEmulator:
         elif arbitration_id == sdo.SDO_REQUEST_BASE + nid and self.nmt != 'stopped':
             self._outbox.append((sdo.SDO_RESPONSE_BASE + nid, self._sdo(data)))
         elif arbitration_id == c.SYNC and self.nmt == 'operational':
-            self._sync()
+            self._sync(t_s)
         elif arbitration_id == c.HEARTBEAT_BASE + (self._od[(0x1016, 1)] >> 16 & 0x7F):
             self._last_master_hb, self._hb_lost = t_s, False
         elif self.nmt == 'operational':
@@ -246,7 +254,7 @@ class Cia402DriveEmulator:
             entries.append((entry >> 16, (entry >> 8) & 0xFF, entry & 0xFF))
         return entries
 
-    def _sync(self) -> None:
+    def _sync(self, t_s: float) -> None:
         self.sync_count += 1
         layouts = self._layouts()
         for number, data in sorted(self._pending_rpdo.items()):
@@ -260,7 +268,10 @@ class Cia402DriveEmulator:
         if self.fsa is c.DriveState.OPERATION_ENABLED and self._od[(0x6061, 0)] == c.MODE_CST:
             limit = self._od[(0x6072, 0)]
             permille = max(-limit, min(limit, self._od[(0x6071, 0)]))
-        self.motor.step(permille * self._od[(0x6076, 0)] / 1e6, period_s)
+        last, self._last_sync_s = self._last_sync_s, t_s
+        dt_s = period_s if last is None else \
+            min(max(t_s - last, 0.0), MAX_SYNC_GAP_PERIODS * period_s)
+        self.motor.step(permille * self._od[(0x6076, 0)] / 1e6, dt_s)
         self._od[(0x6077, 0)] = permille
         self._od[(0x6064, 0)] = int(round(self.encoder_offset_counts +
                                           self.motor.position_rad * self.counts_per_motor_rad))

@@ -217,3 +217,31 @@ def test_lock_step_on_injected_time_with_an_external_physics_model(rig, protocol
     assert np.allclose(q, [state[n][0] for n in JOINT_NAMES], atol=0.02)
     assert all(-0.35 < state[n][0] < -0.25 for n in JOINT_NAMES)
     assert all(abs(applied[n] + 0.5) < 0.02 for n in JOINT_NAMES)
+
+
+def test_compact_layout_velocity_spans_late_and_skipped_cycles(rig):
+    """Joints turning at constant speed (their motors move in the clock's time, as a
+    PyBullet joint or a real motor does) read that speed also when cycles come late or are
+    skipped: the host differentiates over the time between the SYNCs the positions
+    answered, not over one nominal period (which would read 2x after a skipped cycle)."""
+    speeds = {name: 2.0 * (1 if k % 2 else -1) for k, name in enumerate(JOINT_NAMES)}
+    holder = {}
+
+    def motor(joint):
+        v = speeds[joint.name]
+        return ExternalMotor(state_fn=lambda: (v * (holder['clock'].t - 100.0), v))
+    r = rig('cia402', edit=with_offsets('compact'), motor_factory=motor, start=False)
+    holder['clock'] = r.clock
+    r.hw.start()
+    r.step(5)
+    worst = 0.0
+    for gap in (3, 1, 2, 1, 1, 4, 1, 2, 2, 1, 1):     # cycles: late, on time, skipped
+        r.clock.t += (gap - 1) * r.period_s
+        r.step(1)
+        sample = r.hw.read()
+        for j, joint in enumerate(r.config.joints):
+            one_count = math.tau / (joint.counts_per_rev * joint.gear_ratio * r.period_s)
+            error = abs(sample.qd_radps[j] - joint.sign * speeds[joint.name] / joint.gear_ratio)
+            assert error <= 1.5 * one_count, (gap, joint.name, sample.qd_radps[j])
+            worst = max(worst, error)
+    print(f'worst velocity error {worst:.4f} rad/s over late and skipped cycles')

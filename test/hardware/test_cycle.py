@@ -8,7 +8,7 @@ import pytest
 
 from srbmpc_ros.hardware.cycle import CycleRunner, StallCounter
 
-from hw_rig import WAIT_S, wait_until
+from hw_rig import WAIT_S, InjectedClock, wait_until
 
 pytestmark = pytest.mark.hardware
 
@@ -100,3 +100,27 @@ def test_a_stall_the_owner_holds_on_purpose_is_no_death():
     finally:
         step.release.set()
         runner.stop()
+
+
+def test_on_a_stepped_clock_a_late_cycle_never_steps_twice_at_one_reading():
+    """The hardware-in-the-loop plant's clock moves one physics step at a time. When it
+    moves two periods at once (the plant catching up) the cycle, late for its deadline,
+    steps once at the new reading and then waits for the clock to move on: two cycles at
+    one reading would sample the same joint state twice (a zero, then a doubled velocity
+    on the host). The clock here moves only when the test moves it."""
+    rate_hz = 256.0                      # a period exact in binary: sums of it are exact
+    period = 1.0 / rate_hz
+    clock = InjectedClock(100.0)
+    times = []
+    runner = CycleRunner(times.append, rate_hz, clock=clock)
+    runner.start()
+    try:
+        for k in range(30):
+            assert wait_until(lambda: times and times[-1] == clock.t), \
+                f'no cycle at reading {clock.t}'
+            clock.t += (2 if k in (5, 12, 20) else 1) * period
+        wait_until(lambda: False, 5 * period)    # (a budget for a double to show, not a time)
+    finally:
+        runner.stop()
+    assert len(times) >= 30
+    assert all(b > a for a, b in zip(times, times[1:])), times
