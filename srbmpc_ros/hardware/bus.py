@@ -60,12 +60,16 @@ def open_bus(interface: str, channel: str, bitrate: int = 1_000_000) -> can.BusA
 
 @dataclass(frozen=True)
 class Received:
-    """A received frame and its arrival time on the worker's clock (s)."""
+    """A received frame, its arrival time on the worker's clock (s) and the bus's own
+    timestamp (python-can's Message.timestamp, epoch s as time.time(): the kernel's receive
+    time on SocketCAN, the send time on the virtual bus; 0 when the interface gives none).
+    The bus timestamp does not depend on when the receive thread got its turn."""
 
     arbitration_id: int
     data: bytes
     t_s: float
     is_error_frame: bool = False
+    bus_s: float = 0.0
 
 
 #: classify(msg) -> (key, is_event): key None drops the frame; is_event files it as an event.
@@ -107,7 +111,8 @@ class BusWorker:
             if msg is None:
                 continue
             now = self._clock()
-            item = Received(msg.arbitration_id, bytes(msg.data), now, msg.is_error_frame)
+            item = Received(msg.arbitration_id, bytes(msg.data), now, msg.is_error_frame,
+                            float(msg.timestamp or 0.0))
             key, is_event = (None, True) if msg.is_error_frame else self._classify(msg)
             with self._lock:
                 self.rx_frames += 1

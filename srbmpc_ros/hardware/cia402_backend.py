@@ -6,7 +6,9 @@ before it answers), then SYNC; the drives answer with TPDO1(/TPDO2) read in the 
 (one cycle of lag), sampled at the SYNC. Each drive's heartbeat is consumed. With the
 compact layout the joint velocity is differentiated on the host from successive positions
 over the time between the SYNCs they answer (the host's cycle times: a late or skipped cycle
-spans what the joint really moved over, not a nominal period).
+spans what the joint really moved over, not a nominal period). Which SYNC an answer answers is
+told by its bus timestamp (DriveBackend._answered), not by the cycle that happens to read it:
+an answer the receive thread filed late is still labelled with its own SYNC.
 """
 import time
 from typing import Dict, List, Optional, Sequence
@@ -139,7 +141,9 @@ class Cia402Backend(DriveBackend):
                 except ValueError:
                     continue                   # malformed: treated as missing
                 fresh[j] = True
-                self._decode(j, joint, statusword, counts, permille, velocity)
+                sample_s = self._answered(channel, tpdo1)
+                self._decode(j, joint, statusword, counts, permille, velocity,
+                             self._written_s if sample_s is None else sample_s)
             for item in worker.take_events():
                 self._event(channel, item)
         sample_t_s = self._count_fresh(fresh, t_s)
@@ -152,13 +156,13 @@ class Cia402Backend(DriveBackend):
         return Feedback(self.q.copy(), self.qd.copy(), self.tau.copy(), fresh, faults, enabled,
                         sample_t_s)
 
-    def _decode(self, j, joint, statusword, counts, permille, velocity) -> None:
+    def _decode(self, j, joint, statusword, counts, permille, velocity, sample_s) -> None:
+        """sample_s: the host time of the SYNC this answer sampled at (None: unknown)."""
         self.statusword[j] = statusword
         self.drive_state[j] = c.decode_statusword(statusword)
         self.counts[j] = counts
         self.q[j] = c.joint_position(joint, counts)
         self.tau[j] = c.joint_torque(joint, permille)
-        sample_s = self._written_s               # the SYNC this answer sampled at
         if velocity is not None:
             self.qd[j] = c.joint_velocity(joint, velocity)
         elif self._prev_counts[j] is not None and self._prev_sample_s[j] is not None \
@@ -229,6 +233,7 @@ class Cia402Backend(DriveBackend):
                 self._send(channel, c.RPDO_BASE[0] + joint.node_id, c.pack_rpdo1(word, torque))
             if heartbeat:
                 self._send(channel, *c.heartbeat_frame(self.config.master_id, c.HB_OPERATIONAL))
+            self._mark_sampling(channel, t_s)
             self._send(channel, *c.sync_frame())
         self._end_write(t_s)
 

@@ -4,6 +4,7 @@ A backend turns one control cycle into frames: `read(t_s)` drains the buses (lat
 and events) into a Feedback; `write(t_s, modes, targets)` sends the cycle's frames. Faults it
 reports are *present conditions or new events* per joint; the safety supervisor latches them.
 """
+import collections
 import time
 from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional, Sequence
@@ -42,6 +43,10 @@ class JointTargets:
     kd: np.ndarray
 
 
+#: sampling frames remembered per bus to tell which one an answer answered
+SAMPLE_MARKS = 16
+
+
 class DriveBackend:
     """Base class. `open_worker(channel) -> BusWorker` opens (or reopens) one bus."""
 
@@ -77,6 +82,9 @@ class DriveBackend:
         self._tx_failed_cycle = {ch: False for ch in config.buses}
         self._written_s: Optional[float] = None     # time of the last cycle's frames
         self._sample_t_s = 0.0
+        #: per bus, (time.time() just before, host clock t_s) of the last frames that the
+        #: drives sample at (CiA 402 SYNC), oldest first
+        self._sampled_at = {ch: collections.deque(maxlen=SAMPLE_MARKS) for ch in config.buses}
 
     # --- bus events ------------------------------------------------------------------------
     def _bus_event(self, channel: str, item) -> None:
@@ -99,6 +107,24 @@ class DriveBackend:
     def _send(self, channel: str, arbitration_id: int, data: bytes) -> None:
         if not self.workers[channel].send(arbitration_id, data):
             self._tx_failed_cycle[channel] = True
+
+    def _mark_sampling(self, channel: str, t_s: float) -> None:
+        """Called just before the frame the drives sample at (SYNC) goes out on channel."""
+        self._sampled_at[channel].append((time.time(), t_s))
+
+    def _answered(self, channel: str, item) -> Optional[float]:
+        """Host time t_s of the sampling frame (SYNC) that a received answer (bus.Received)
+        answers: the last one sent on its bus before the answer's bus timestamp (the
+        kernel's receive time, or the virtual bus's send time), whenever the receive
+        thread got to it; None without a bus timestamp or a SYNC before it."""
+        if not item.bus_s:
+            return None
+        label = None
+        for wall_s, t_s in self._sampled_at[channel]:
+            if wall_s > item.bus_s:
+                break
+            label = t_s
+        return label
 
     def _end_write(self, t_s: float) -> None:
         """Per bus: a transmit failure in N consecutive cycles is a bus fault. Records t_s as

@@ -127,6 +127,8 @@ class HardwareInterface:
         self.reset_result: Optional[Tuple[bool, str]] = None
         self.recorder = PeriodRecorder()
         self.cycles = 0
+        #: per joint, the largest |velocity| (rad/s) the cycles read (what the limit judges)
+        self.max_speed_radps = np.zeros(self.n)
         self.started = False
 
     @classmethod
@@ -174,6 +176,8 @@ class HardwareInterface:
             self.cycles += 1
             feedback = self.backend.read(t)
             self._feedback = feedback
+            np.maximum(self.max_speed_radps, np.abs(feedback.qd_radps),
+                       out=self.max_speed_radps)
             self._sample = JointStateSample(feedback.sample_t_s, self.names, feedback.q_rad,
                                             feedback.qd_radps, feedback.tau_nm, self.cycles)
             with self._inputs:

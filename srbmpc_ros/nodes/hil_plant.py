@@ -340,7 +340,8 @@ class HilPlantNode(StackNode):
         """CAN cycle figures of the run: cycles, timeouts, wall time per cycle (ms), missed
         drive answers, frames, the hardware node's state and command counts, how often it
         went DAMPING (command timeouts), the fastest
-        joint speed (rad/s, PyBullet's, over the run) and its joint. Realtime
+        joint speed (rad/s, PyBullet's, over the run) and its joint, and the fastest the host
+        read from the drives (what its velocity limit judged) and its joint. Realtime
         adds the cycle's periods on the plant's time (ms), its overruns, why it died (''
         while alive) and the plant's pace (PlantPacer.figures)."""
         hw = self.hw_node.hardware
@@ -369,6 +370,8 @@ class HilPlantNode(StackNode):
                 'damping_entries': hw.safety.entries.get(RobotState.DAMPING, 0),
                 'max_joint_speed_radps': float(self.max_speed_radps.max()),
                 'fastest_joint': self.names[int(np.argmax(self.max_speed_radps))],
+                'max_host_speed_radps': float(hw.max_speed_radps.max()),
+                'host_fastest_joint': hw.names[int(np.argmax(hw.max_speed_radps))],
                 'commands_accepted': diag['commands_accepted'],
                 'commands_rejected': diag['commands_rejected'],
                 'state': diag['state'], 'reason': diag['reason']}

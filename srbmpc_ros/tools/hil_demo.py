@@ -218,7 +218,8 @@ def report(run: HilRun, vx: float) -> str:
         f"  body height mean {s['height_mean_m']:.3f} m, min {s['height_min_m']:.3f} m; max "
         f"|roll|,|pitch| {s['max_roll_pitch_deg']:.1f} deg; falls: "
         f"{'YES' if s['fell'] else 'none'}; fastest joint {c['max_joint_speed_radps']:.1f} "
-        f"rad/s ({c['fastest_joint']})",
+        f"rad/s ({c['fastest_joint']}), read by the host {c['max_host_speed_radps']:.1f} "
+        f"rad/s ({c['host_fastest_joint']})",
         f"  stack: timeouts {s['timeouts']}, QP failures {s['qp_failures']}, "
         f"rejected {s['rejected']}, safe stances {s['safe_stance']}, damped steps "
         f"{s['damping']}"]
