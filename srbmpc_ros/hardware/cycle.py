@@ -11,11 +11,13 @@ hardware-in-the-loop plant's time at its real_time_factor, nodes/hil_plant.py) w
 same: a sleep to a deadline waits (deadline - clock()) / time_scale wall seconds and looks
 again until the clock has reached it, so a plant that falls behind its pace holds the cycle
 and the watchdog with it (they judge the plant's time, never the wall's). Such a clock moves
-in steps (one physics step at a time) and lags its pace by up to a step: after the first
-sleep the runner looks again every 1/SLEEP_SLICES of a period (wall: period / time_scale /
-SLEEP_SLICES) rather than sleeping a whole period again, which would miss the step that was
-just about to come; and it never steps twice at one reading of the clock (a late cycle
-whose successor's deadline has already come waits for the clock to move on).
+in steps (one physics step at a time) and lags its pace by up to a step: a sleep computed
+from its reading overshoots, so a stepped clock that can signal its steps gives the runner
+`clock_wait` (the runner and the watchdog then wake at the step); without it, after the
+first sleep the runner looks again every 1/SLEEP_SLICES of a period (wall: period /
+time_scale / SLEEP_SLICES) rather than sleeping a whole period again. The runner never
+steps twice at one reading of the clock (a late cycle whose successor's deadline has already
+come waits for the clock to move on).
 
 Death (with `on_dead`): an exception in the step is reported at once from the cycle thread;
 a stall is found by a watchdog thread that wakes every period and counts its wake-ups at
@@ -31,12 +33,16 @@ import contextlib
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 
 #: looks at the clock per period once a first sleep to a deadline fell short (see above)
 SLEEP_SLICES = 10
+#: a deadline this close (in periods) to the clock's reading has come (rounding)
+EPS_PERIODS = 1e-6
+#: with a clock_wait, the longest single wait (wall s) before the stop flag is looked at
+CLOCK_WAIT_MAX_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,25 @@ class PeriodRecorder:
         return LoopStats(self._count, (n - 1) / span if span > 0 else 0.0,
                          float(np.percentile(periods, 50)), float(np.percentile(periods, 99)),
                          float(periods.max()), self.overruns)
+
+
+class DurationRecorder:
+    """Ring buffer of step durations (wall s) -> percentiles (s)."""
+
+    def __init__(self, window: int = 4000):
+        self._values = np.zeros(window)
+        self._count = 0
+
+    def record(self, duration_s: float) -> None:
+        self._values[self._count % self._values.size] = duration_s
+        self._count += 1
+
+    def percentiles(self, *q: float) -> Tuple[float, ...]:
+        """The q-th percentiles of the last `window` durations (s); NaN before any."""
+        n = min(self._count, self._values.size)
+        if n == 0:
+            return tuple(float('nan') for _ in q)
+        return tuple(float(v) for v in np.percentile(self._values[:n], q))
 
 
 class StallCounter:
@@ -115,6 +140,8 @@ class CycleRunner:
         self._step, self.period_s, self._clock = step, 1.0 / rate_hz, clock
         self.time_scale = float(time_scale)
         self.recorder = PeriodRecorder()
+        #: how long each step took on the wall clock (its cost, waits for the GIL included)
+        self.step_wall = DurationRecorder()
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
         self._watchdog: Optional[threading.Thread] = None
@@ -128,6 +155,11 @@ class CycleRunner:
         self.dead_reason: Optional[str] = None
         self.dead_at_s: Optional[float] = None       # runner clock
         self.last_step_s: Optional[float] = None     # start of the last step begun
+        #: clock_wait(deadline_s, timeout_wall_s): block until `clock` reaches deadline_s
+        #: or the timeout passes. A stepped clock that can tell when it moves (the HIL
+        #: plant's) sets it: the runner and its watchdog then wake at the step itself
+        #: rather than polling (None: sleep, see the module docstring)
+        self.clock_wait: Optional[Callable[[float, float], None]] = None
 
     @property
     def dead(self) -> bool:
@@ -147,34 +179,46 @@ class CycleRunner:
             now = self._clock()
             self.recorder.record(now)
             self.last_step_s = now
+            wall = time.monotonic()
             try:
                 self._step(now)
             except BaseException as err:   # noqa: BLE001  (kept and re-raised by stop())
                 self.error = err
                 self._die(f'the control cycle raised {type(err).__name__}: {err}')
                 return
+            self.step_wall.record(time.monotonic() - wall)
             self.completed += 1
             deadline += self.period_s
             delay = deadline - self._clock()
             if delay < -self.period_s:
                 self.recorder.overruns += 1
                 deadline = self._clock()
-            # a stepped clock that has not moved since this step began: wait until it does
-            deadline = max(deadline, np.nextafter(now, np.inf))
-            if deadline > self._clock() and not self._sleep_until(deadline):
+            if not self._sleep_until(deadline) or not self._sleep_until_moved(now):
                 return
 
     def _sleep_until(self, deadline_s: float) -> bool:
-        """Sleep until `clock` reaches deadline_s (wall slices converted by time_scale);
-        False when stopped meanwhile."""
+        """Sleep until `clock` reaches deadline_s (wall slices converted by time_scale, or
+        clock_wait); False when stopped meanwhile."""
         slice_s = None                     # the first sleep: the whole remaining time
         while True:
+            # (a deadline summed from periods may exceed a stepped clock's reading of the
+            # same instant by a rounding error: within EPS_PERIODS it has come)
             remaining = deadline_s - self._clock()
-            if remaining <= 0.0 or self._stop.is_set():
+            if remaining <= EPS_PERIODS * self.period_s or self._stop.is_set():
                 return not self._stop.is_set()
             wall_s = remaining / self.time_scale
+            if self.clock_wait is not None:
+                self.clock_wait(deadline_s - EPS_PERIODS * self.period_s,
+                                min(wall_s, CLOCK_WAIT_MAX_S))
+                continue
             time.sleep(wall_s if slice_s is None else min(wall_s, slice_s))
             slice_s = self.period_s / self.time_scale / SLEEP_SLICES
+
+    def _sleep_until_moved(self, reading_s: float) -> bool:
+        """A stepped clock still at the reading of this step: wait until it moves on (the
+        wall clock always has); False when stopped meanwhile."""
+        return self._clock() > reading_s or \
+            self._sleep_until(reading_s + 2 * EPS_PERIODS * self.period_s)
 
     def _watch(self) -> None:
         while True:

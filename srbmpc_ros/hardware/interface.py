@@ -127,6 +127,7 @@ class HardwareInterface:
         self.reset_result: Optional[Tuple[bool, str]] = None
         self.recorder = PeriodRecorder()
         self.cycles = 0
+        self.last_cycle_s: Optional[float] = None     # the time of the last cycle (clock)
         #: per joint, the largest |velocity| (rad/s) the cycles read (what the limit judges)
         self.max_speed_radps = np.zeros(self.n)
         self.started = False
@@ -173,6 +174,7 @@ class HardwareInterface:
             if self.cycle_fault:
                 return
             self.recorder.record(t)
+            self.last_cycle_s = t
             self.cycles += 1
             feedback = self.backend.read(t)
             self._feedback = feedback

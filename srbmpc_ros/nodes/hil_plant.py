@@ -43,7 +43,7 @@ from sensor_msgs.msg import Imu
 
 from ..core.joint_command import JointCommand
 from ..errors import ConfigError, HardwareError
-from ..hardware.cycle import PeriodRecorder
+from ..hardware.cycle import DurationRecorder, PeriodRecorder
 from ..hardware.emulators import external_motor_for_joint
 from ..hardware.motor_models import ExternalMotor
 from ..hardware.safety import RobotState
@@ -208,6 +208,8 @@ class HilPlantNode(StackNode):
             self.pacer = PlantPacer(self)
             # the cycle's periods over the whole run, for can_stats (at 1 kHz, 100 s)
             hw_node.runner.recorder = PeriodRecorder(window=100_000)
+            hw_node.runner.step_wall = DurationRecorder(window=100_000)
+            hw_node.runner.clock_wait = self.pacer.wait_clock     # wake at the plant's steps
 
     def close(self) -> None:
         if self.pacer is not None:
@@ -342,8 +344,9 @@ class HilPlantNode(StackNode):
         went DAMPING (command timeouts), the fastest
         joint speed (rad/s, PyBullet's, over the run) and its joint, and the fastest the host
         read from the drives (what its velocity limit judged) and its joint. Realtime
-        adds the cycle's periods on the plant's time (ms), its overruns, why it died (''
-        while alive) and the plant's pace (PlantPacer.figures)."""
+        adds the cycle's periods on the plant's time (ms), its steps' wall durations (ms),
+        its overruns, why it died ('' while alive) and the plant's pace
+        (PlantPacer.figures)."""
         hw = self.hw_node.hardware
         diag = hw.diagnostics()
         wall_ms = np.asarray(self.cycle_wall_s) * 1e3
@@ -356,6 +359,9 @@ class HilPlantNode(StackNode):
                      'period_p99_ms': 1e3 * stats.period_p99_s,
                      'period_max_ms': 1e3 * stats.period_max_s,
                      'cycle_overruns': stats.overruns, 'cycle_fault': hw.cycle_fault or '',
+                     **dict(zip(('step_wall_p50_ms', 'step_wall_p99_ms', 'step_wall_max_ms'),
+                                (1e3 * v for v in
+                                 self.hw_node.runner.step_wall.percentiles(50, 99, 100)))),
                      **self.pacer.figures()}
         return {'protocol': hw.config.protocol, 'rate_hz': 1.0 / hw.backend.period_s,
                 'mode': self.mode,

@@ -15,6 +15,18 @@ plant that falls behind its pace by more than `MAX_LAG_S` of plant time lets its
 clock, a slip delays them all alike and no component sees time that the physics did not
 live through.
 
+The emulated robot keeps its CAN cycle: the plant steps on from a reading of its clock only
+once the CAN cycle has run at that reading (at most CYCLE_WAIT_S of wall time, then it steps
+anyway and counts `cycle_waits_exceeded`; not at all once the cycle is dead). On a robot the
+cycle thread has a core of its own and meets its 1 ms; on this shared machine the operating
+system sometimes leaves a thread of this process unscheduled for 100-150 ms (load average
+8-10, nice 10), which at f = 0.02 is several cycles of plant time and would trip the
+watchdog (2 cycles) without anything being wrong with the stack under test. So the CAN
+cycle runs exactly once per physics step of plant time; the wall time the plant waited for
+it is counted (`cycle_wait_ticks`, `cycle_wait_s`) and the stack (the control nodes, on
+/clock, in their own processes) is never waited for. A cycle that dies still faults the
+node (its watchdog counts plant time, which goes on after CYCLE_WAIT_S).
+
 Start-up (preroll): for `preroll_cycles` CAN periods (longer while the drives are still
 enabling) the clock runs with the physics frozen (the robot held at its start pose, at
 rest); the plant feeds the hardware node the IMU orientation directly and requests enable
@@ -47,6 +59,8 @@ ENABLE_WAIT_S = 1.0
 #: every DRIVE_POLL_MIN_S of wall time): a SYNC is answered well before the next cycle
 DRIVE_POLLS_PER_STEP = 5
 DRIVE_POLL_MIN_S = 0.0002
+#: the longest (wall s) the plant waits at one reading of its clock for the CAN cycle
+CYCLE_WAIT_S = 1.0
 
 
 class PlantPacer:
@@ -72,11 +86,16 @@ class PlantPacer:
         self.started = False           # physics running (after the preroll)
         self.overruns = 0
         self.slipped_s = 0.0           # plant time the clock let slip (s)
+        self.cycle_wait_ticks = 0      # readings at which the plant waited for the CAN cycle
+        self.cycle_wait_s = 0.0        # wall time it waited (s)
+        self.cycle_waits_exceeded = 0  # ... and gave up after CYCLE_WAIT_S
         self.wall_start: Optional[float] = None
         self.wall_stop: Optional[float] = None
         self.paused_wall_s = 0.0       # wall time spent paused at stop_after_s
         self.error: Optional[BaseException] = None
         self._next_clock_ns = 0
+        self._waiting_since: Optional[float] = None
+        self._advanced = threading.Condition()     # notified at each step of the clock
         self._outbox: List = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='hil_plant_realtime',
@@ -119,12 +138,15 @@ class PlantPacer:
                 wall0, steps0 = time.monotonic(), self.steps
                 continue
             target = steps0 + int((now - wall0) * factor / dt)
-            done = 0
+            done, blocked = 0, False
             while self.steps < target and not self._paused():
                 if done >= max_catch_up:      # cannot step this fast: let the clock slip
                     self.overruns += 1
                     self.slipped_s += (target - self.steps) * dt
                     wall0, steps0 = now, self.steps
+                    break
+                if not self._cycle_done():
+                    blocked = True            # wait (below) for the cycle at this reading
                     break
                 self._tick()
                 done += 1
@@ -134,8 +156,30 @@ class PlantPacer:
             next_ns = self.plant.t_ns + self.plant.dt_ns
             if self._outbox:
                 next_ns = min(next_ns, self._outbox[0][0])
-            self._wait((next_ns - sim_now_ns) / (factor * cv.NS_PER_S))
+            self._wait(self.poll_s if blocked else
+                       (next_ns - sim_now_ns) / (factor * cv.NS_PER_S))
         self.wall_stop = time.monotonic()
+
+    def _cycle_done(self) -> bool:
+        """Whether the plant may step on from this reading: the CAN cycle has run at it (or
+        is dead, or CYCLE_WAIT_S of wall time went by waiting; counted)."""
+        hw = self.plant.hw_node.hardware
+        if hw.cycle_fault or (hw.last_cycle_s is not None and
+                              hw.last_cycle_s >= self.clock_s):
+            if self._waiting_since is not None:
+                self.cycle_wait_s += time.monotonic() - self._waiting_since
+                self._waiting_since = None
+            return True
+        now = time.monotonic()
+        if self._waiting_since is None:
+            self._waiting_since = now
+            self.cycle_wait_ticks += 1
+        elif now - self._waiting_since > CYCLE_WAIT_S:
+            self.cycle_waits_exceeded += 1
+            self.cycle_wait_s += now - self._waiting_since
+            self._waiting_since = None
+            return True
+        return False
 
     def _wait(self, wait_s: float) -> None:
         """Sleep up to wait_s (wall, at most 10 ms) while the drives answer what comes in
@@ -168,8 +212,17 @@ class PlantPacer:
             self._advance_clock()
 
     def _advance_clock(self) -> None:
-        self.steps += 1
-        self.clock_s = self.steps * self.dt_s
+        with self._advanced:
+            self.steps += 1
+            self.clock_s = self.steps * self.dt_s
+            self._advanced.notify_all()
+
+    def wait_clock(self, deadline_s: float, timeout_s: float) -> None:
+        """Block until the plant's clock reaches deadline_s (s) or timeout_s (wall) passes
+        (CycleRunner.clock_wait: the CAN cycle and its watchdog wake at the step)."""
+        with self._advanced:
+            self._advanced.wait_for(lambda: self.clock_s >= deadline_s or self._stop.is_set(),
+                                    timeout_s)
 
     def _preroll_step(self) -> None:
         plant, k = self.plant, self.steps
@@ -221,10 +274,13 @@ class PlantPacer:
     def figures(self) -> dict:
         """Pace of the run: plant s (preroll included), sim s, wall s running (pauses at
         stop_after_s left out), the achieved factor plant s / wall s, overruns and the plant
-        time they let slip (s)."""
+        time they let slip (s), the readings at which it waited for the CAN cycle, the wall
+        time it waited (s) and how often it gave up after CYCLE_WAIT_S."""
         start = self.wall_start if self.wall_start is not None else time.monotonic()
         wall = (self.wall_stop or time.monotonic()) - start - self.paused_wall_s
         return {'requested_factor': self.factor, 'plant_s': self.clock_s,
                 'sim_s': self.plant.t_ns / cv.NS_PER_S, 'wall_s': wall,
                 'achieved_factor': self.clock_s / wall if wall > 0 else 0.0,
-                'overruns': self.overruns, 'slipped_s': self.slipped_s}
+                'overruns': self.overruns, 'slipped_s': self.slipped_s,
+                'cycle_wait_ticks': self.cycle_wait_ticks, 'cycle_wait_s': self.cycle_wait_s,
+                'cycle_waits_exceeded': self.cycle_waits_exceeded}

@@ -233,13 +233,18 @@ def report(run: HilRun, vx: float) -> str:
         lines += [
             f"  plant: factor {c['requested_factor']:g} requested, {c['achieved_factor']:.3f} "
             f"achieved ({c['plant_s']:.2f} plant s in {c['wall_s']:.1f} wall s), "
-            f"{c['overruns']} overruns ({c['slipped_s']:.3f} s slipped)",
+            f"{c['overruns']} overruns ({c['slipped_s']:.3f} s slipped); waited for the CAN "
+            f"cycle at {c['cycle_wait_ticks']} readings, {c['cycle_wait_s']:.1f} wall s in "
+            f"all, gave up {c['cycle_waits_exceeded']} times",
             f"  CAN ({c['protocol']}, {c['rate_hz']:g} Hz, realtime on the plant's time): "
             f"{c['cycles']} cycles at {c['cycle_rate_hz']:.1f} Hz, period p50 "
             f"{c['period_p50_ms']:.2f} p99 {c['period_p99_ms']:.2f} max "
             f"{c['period_max_ms']:.2f} ms, {c['cycle_overruns']} overruns, "
             f"{c['missed_feedback_total']} missed drive answers; cycle "
-            f"{c['cycle_fault'] or 'alive'}"]
+            f"{c['cycle_fault'] or 'alive'}",
+            f"  CAN cycle step on the wall clock: p50 {c['step_wall_p50_ms']:.2f} p99 "
+            f"{c['step_wall_p99_ms']:.2f} max {c['step_wall_max_ms']:.1f} ms, waits for "
+            f"the GIL and the physics included (1 kHz on the wall clock leaves 1 ms)"]
     lines.append(f"  frames tx {c['tx_frames']} rx {c['rx_frames']}; commands accepted "
                  f"{c['commands_accepted']} rejected {c['commands_rejected']}; drives "
                  f"{c['state']} ({c['reason']})")
