@@ -16,12 +16,14 @@ clock, a slip delays them all alike and no component sees time that the physics 
 live through.
 
 The emulated robot keeps its CAN cycle: the plant steps on from a reading of its clock only
-once the CAN cycle has run at that reading (at most CYCLE_WAIT_S of wall time, then it steps
+once the CAN cycle has run at that reading and the host's receive threads have filed the
+drives' answers to its SYNC (at most CYCLE_WAIT_S of wall time, then it steps
 anyway and counts `cycle_waits_exceeded`; not at all once the cycle is dead). On a robot the
 cycle thread has a core of its own and meets its 1 ms; on this shared machine the operating
 system sometimes leaves a thread of this process unscheduled for 100-150 ms (load average
-8-10, nice 10), which at f = 0.02 is several cycles of plant time and would trip the
-watchdog (2 cycles) without anything being wrong with the stack under test. So the CAN
+8-10, nice 10), which at f = 0.05 is several cycles of plant time and would trip the
+watchdog (2 cycles) or the feedback-loss check (10 cycles) without anything being wrong with
+the stack under test. So the CAN
 cycle runs exactly once per physics step of plant time; the wall time the plant waited for
 it is counted (`cycle_wait_ticks`, `cycle_wait_s`) and the stack (the control nodes, on
 /clock, in their own processes) is never waited for. A cycle that dies still faults the
@@ -161,11 +163,16 @@ class PlantPacer:
         self.wall_stop = time.monotonic()
 
     def _cycle_done(self) -> bool:
-        """Whether the plant may step on from this reading: the CAN cycle has run at it (or
-        is dead, or CYCLE_WAIT_S of wall time went by waiting; counted)."""
+        """Whether the plant may step on from this reading: the CAN cycle has run at it and
+        the host's receive threads have filed the drives' answers to its SYNC (so the next
+        cycle reads them, as it would on a bus where they arrive within microseconds); or
+        the cycle is dead, or CYCLE_WAIT_S of wall time went by waiting (counted)."""
         hw = self.plant.hw_node.hardware
-        if hw.cycle_fault or (hw.last_cycle_s is not None and
-                              hw.last_cycle_s >= self.clock_s):
+        ran = hw.last_cycle_s is not None and hw.last_cycle_s >= self.clock_s
+        if ran:
+            self.plant.hw_node.emulated.poll()          # the answers to this reading's SYNC
+        # (wait_feedback(0): every drive's answer to the last cycle is filed, not yet read)
+        if hw.cycle_fault or (ran and (not self.started or hw.wait_feedback(0.0))):
             if self._waiting_since is not None:
                 self.cycle_wait_s += time.monotonic() - self._waiting_since
                 self._waiting_since = None
