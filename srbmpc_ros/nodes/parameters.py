@@ -301,8 +301,9 @@ HARDWARE = (
           ' ...)'),
     Param('channels', STRINGS, ['can0', 'can1', 'can2', 'can3'], 'CAN channels, one per bus of'
           " the config, in the config's bus order"),
-    Param('rate_hz', DOUBLE, 500.0, 'control cycle rate (Hz); at least two keep-alives within'
-          " the drives' own timeout (<= 20 ms)", (100.0, 1000.0)),
+    Param('rate_hz', DOUBLE, 1000.0, 'control cycle rate (Hz); at least two keep-alives'
+          " within the drives' own timeout (<= 20 ms); the stack's swing PD needs 1 kHz (at"
+          ' 500 Hz the hardware-in-the-loop trot falls: docs/hardware.md)', (100.0, 1000.0)),
     Param('command_timeout_s', DOUBLE, 0.1, 'command age (s, judged on arrival) before'
           ' damping', (0.005, 5.0)),
     Param('damping_hold_s', DOUBLE, 2.0, 'damping time (s) after a command timeout before'
@@ -320,8 +321,9 @@ HARDWARE = (
     Param('cycle_stall_cycles', INTEGER, 2, 'realtime: the node faults when the control'
           ' cycle misses this many cycles in a row (its thread stalled) or raises',
           (2, 1000)),
-    Param('publish_rate_hz', DOUBLE, 250.0, 'joint_states publication rate (Hz; each new'
-          ' sample once, stamped with its sample time)', (1.0, 1000.0)),
+    Param('publish_rate_hz', DOUBLE, 500.0, 'joint_states publication rate (Hz; each new'
+          " sample once, stamped with its sample time); the leg controller's and estimator's"
+          " rate, as sim_node's joint_state_rate_hz", (1.0, 1000.0)),
     DIAGNOSTICS,
     Param('emulate_drives', BOOL, False, 'run the drive emulators in this process'
           " (interface 'virtual' only): a rehearsal without hardware"),
