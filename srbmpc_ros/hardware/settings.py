@@ -14,7 +14,7 @@ from .joint_config import HardwareConfig
 class InterfaceSettings:
     """Rates in Hz, times in s, tilt in rad, bus load as a share of the bitrate."""
 
-    rate_hz: float = 500.0
+    rate_hz: float = 1000.0
     command_timeout_s: float = 0.1
     damping_hold_s: float = 2.0
     enable_timeout_s: float = 1.0
