@@ -98,9 +98,11 @@ def test_hil_realtime_trot_10s_at_the_robots_limits():
 @pytest.mark.slow
 @pytest.mark.timeout(3600)
 def test_hil_realtime_stand_then_trot_10s_with_the_shipped_limits():
-    """Stand 1 s, then trot 10 s, with the shipped 25 rad/s joint velocity limit (see
-    test_hil_rehearsal.test_hil_stand_then_trot_10s_with_the_shipped_limits for why the
-    switch no longer reaches it)."""
+    """Stand 1 s, then trot 10 s, with the shipped 25 rad/s joint velocity limit. In
+    lock-step the switch now peaks at 17.6 rad/s (FR_hip_pitch; the leg controller's swing
+    as joint PD targets that the host applies at 1 kHz), not the 26-27 rad/s of the earlier
+    torque-only swing; in realtime what comes near the limit is the step after the leg
+    controller damped because its inputs came late (docs/hardware.md)."""
     run = _realtime(11.0, FACTOR_SLOW, stand_s=1.0)
     _check(run, 11.0)
     assert abs(run.summary['trot_mean_vx_mps'] - VX) < SPEED_TOLERANCE * VX, run.summary
