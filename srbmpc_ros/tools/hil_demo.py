@@ -2,7 +2,7 @@
 going through hardware_interface_node, the virtual CAN bus and the emulated drives.
 
 `python -m srbmpc_ros.tools.hil_demo [--protocol cia402|mit] [--rate 1000] [--stand 0]
-[--duration 10] [--vx 0.3] [--velocity-limit 30] [--realtime 0.05 [--one-process]]`.
+[--duration 10] [--vx 0.3] [--velocity-limit 30] [--realtime 0.02 [--one-process]]`.
 Lock-step (default): one process, bringup's Stack with backend hardware and hil
 (nodes/hil_plant.py) on sim time. Realtime: the plant paced at the factor, the CAN cycle and
 the drives on its time (nodes/hil_realtime.py), the four control nodes as separate processes
