@@ -5,7 +5,10 @@ Per cycle and bus: RPDO1 (controlword + target torque) of each drive, the master
 before it answers), then SYNC; the drives answer with TPDO1(/TPDO2) read in the next cycle
 (one cycle of lag), sampled at the SYNC. Each drive's heartbeat is consumed. With the
 compact layout the joint velocity is differentiated on the host from successive positions
-over the SYNC period.
+over the time between the SYNCs they answer (the host's cycle times: a late or skipped cycle
+spans what the joint really moved over, not a nominal period). Which SYNC an answer answers is
+told by its bus timestamp (DriveBackend._answered), not by the cycle that happens to read it:
+an answer the receive thread filed late is still labelled with its own SYNC.
 """
 import time
 from typing import Dict, List, Optional, Sequence
@@ -48,7 +51,8 @@ class Cia402Backend(DriveBackend):
         self.drive_state = [c.DriveState.UNKNOWN] * self.n
         self.counts = np.zeros(self.n, dtype=np.int64)
         self._prev_counts: List[Optional[int]] = [None] * self.n
-        self._since_prev = np.ones(self.n, dtype=int)
+        #: the SYNC time (host clock, s) each joint's last decoded position answered
+        self._prev_sample_s: List[Optional[float]] = [None] * self.n
         self.last_emcy: List[str] = [''] * self.n
         self._emcy_fault: List[Optional[str]] = [None] * self.n
         self._rebooted: List[Optional[str]] = [None] * self.n
@@ -77,7 +81,7 @@ class Cia402Backend(DriveBackend):
             j = self.index[joint.name]
             self.machines[j] = c.HostStateMachine()
             self.drive_state[j] = c.DriveState.UNKNOWN    # until its first TPDO says
-            self._prev_counts[j] = None
+            self._prev_counts[j] = self._prev_sample_s[j] = None
             self.last_heartbeat_s[j] = np.nan     # set to the first read's time
             self._rebooted[j] = None
         worker.take_events()                      # boot-up frames and SDO answers
@@ -137,11 +141,12 @@ class Cia402Backend(DriveBackend):
                 except ValueError:
                     continue                   # malformed: treated as missing
                 fresh[j] = True
-                self._decode(j, joint, statusword, counts, permille, velocity)
+                sample_s = self._answered(channel, tpdo1)
+                self._decode(j, joint, statusword, counts, permille, velocity,
+                             self._written_s if sample_s is None else sample_s)
             for item in worker.take_events():
                 self._event(channel, item)
         sample_t_s = self._count_fresh(fresh, t_s)
-        self._since_prev = np.where(fresh, 1, self._since_prev + 1)
         bus_faults = self._bus_faults_per_joint()
         faults: List[Optional[str]] = []
         for j in range(self.n):
@@ -151,7 +156,8 @@ class Cia402Backend(DriveBackend):
         return Feedback(self.q.copy(), self.qd.copy(), self.tau.copy(), fresh, faults, enabled,
                         sample_t_s)
 
-    def _decode(self, j, joint, statusword, counts, permille, velocity) -> None:
+    def _decode(self, j, joint, statusword, counts, permille, velocity, sample_s) -> None:
+        """sample_s: the host time of the SYNC this answer sampled at (None: unknown)."""
         self.statusword[j] = statusword
         self.drive_state[j] = c.decode_statusword(statusword)
         self.counts[j] = counts
@@ -159,10 +165,15 @@ class Cia402Backend(DriveBackend):
         self.tau[j] = c.joint_torque(joint, permille)
         if velocity is not None:
             self.qd[j] = c.joint_velocity(joint, velocity)
-        elif self._prev_counts[j] is not None:   # host-side differentiation (documented)
-            dt = self.period_s * self._since_prev[j]
-            self.qd[j] = c.joint_velocity(joint, (counts - self._prev_counts[j]) / dt)
+        elif self._prev_counts[j] is not None and self._prev_sample_s[j] is not None \
+                and sample_s is not None:        # host-side differentiation (documented)
+            dt = sample_s - self._prev_sample_s[j]
+            # dt <= 0: two SYNCs at one reading of a stepped clock (a simulator's): nothing
+            # moved in between, the velocity stands
+            if dt > 0.0:
+                self.qd[j] = c.joint_velocity(joint, (counts - self._prev_counts[j]) / dt)
         self._prev_counts[j] = counts
+        self._prev_sample_s[j] = sample_s
 
     def _event(self, channel: str, item) -> None:
         if item.is_error_frame:
@@ -222,6 +233,7 @@ class Cia402Backend(DriveBackend):
                 self._send(channel, c.RPDO_BASE[0] + joint.node_id, c.pack_rpdo1(word, torque))
             if heartbeat:
                 self._send(channel, *c.heartbeat_frame(self.config.master_id, c.HB_OPERATIONAL))
+            self._mark_sampling(channel, t_s)
             self._send(channel, *c.sync_frame())
         self._end_write(t_s)
 

@@ -2,7 +2,7 @@
 going through hardware_interface_node, the virtual CAN bus and the emulated drives.
 
 `python -m srbmpc_ros.tools.hil_demo [--protocol cia402|mit] [--rate 1000] [--stand 0]
-[--duration 10] [--vx 0.3] [--velocity-limit 30] [--realtime 0.05 [--one-process]]`.
+[--duration 10] [--vx 0.3] [--velocity-limit 30] [--realtime 0.02 [--one-process]]`.
 Lock-step (default): one process, bringup's Stack with backend hardware and hil
 (nodes/hil_plant.py) on sim time. Realtime: the plant paced at the factor, the CAN cycle and
 the drives on its time (nodes/hil_realtime.py), the four control nodes as separate processes
@@ -218,7 +218,8 @@ def report(run: HilRun, vx: float) -> str:
         f"  body height mean {s['height_mean_m']:.3f} m, min {s['height_min_m']:.3f} m; max "
         f"|roll|,|pitch| {s['max_roll_pitch_deg']:.1f} deg; falls: "
         f"{'YES' if s['fell'] else 'none'}; fastest joint {c['max_joint_speed_radps']:.1f} "
-        f"rad/s ({c['fastest_joint']})",
+        f"rad/s ({c['fastest_joint']}), read by the host {c['max_host_speed_radps']:.1f} "
+        f"rad/s ({c['host_fastest_joint']})",
         f"  stack: timeouts {s['timeouts']}, QP failures {s['qp_failures']}, "
         f"rejected {s['rejected']}, safe stances {s['safe_stance']}, damped steps "
         f"{s['damping']}"]
@@ -232,13 +233,18 @@ def report(run: HilRun, vx: float) -> str:
         lines += [
             f"  plant: factor {c['requested_factor']:g} requested, {c['achieved_factor']:.3f} "
             f"achieved ({c['plant_s']:.2f} plant s in {c['wall_s']:.1f} wall s), "
-            f"{c['overruns']} overruns ({c['slipped_s']:.3f} s slipped)",
+            f"{c['overruns']} overruns ({c['slipped_s']:.3f} s slipped); waited for the CAN "
+            f"cycle at {c['cycle_wait_ticks']} readings, {c['cycle_wait_s']:.1f} wall s in "
+            f"all, gave up {c['cycle_waits_exceeded']} times",
             f"  CAN ({c['protocol']}, {c['rate_hz']:g} Hz, realtime on the plant's time): "
             f"{c['cycles']} cycles at {c['cycle_rate_hz']:.1f} Hz, period p50 "
             f"{c['period_p50_ms']:.2f} p99 {c['period_p99_ms']:.2f} max "
             f"{c['period_max_ms']:.2f} ms, {c['cycle_overruns']} overruns, "
             f"{c['missed_feedback_total']} missed drive answers; cycle "
-            f"{c['cycle_fault'] or 'alive'}"]
+            f"{c['cycle_fault'] or 'alive'}",
+            f"  CAN cycle step on the wall clock: p50 {c['step_wall_p50_ms']:.2f} p99 "
+            f"{c['step_wall_p99_ms']:.2f} max {c['step_wall_max_ms']:.1f} ms, waits for "
+            f"the GIL and the physics included (1 kHz on the wall clock leaves 1 ms)"]
     lines.append(f"  frames tx {c['tx_frames']} rx {c['rx_frames']}; commands accepted "
                  f"{c['commands_accepted']} rejected {c['commands_rejected']}; drives "
                  f"{c['state']} ({c['reason']})")
