@@ -216,14 +216,15 @@ class PyBulletWorld:
             self._pb('changeDynamics', self._body, link, linearDamping=0.0,
                      angularDamping=0.0, jointDamping=0.0)
         # the robot description's limits, not the URDF's (one source: a variant robot that
-        # extends another with wider ranges needs no URDF of its own)
-        for joint, limit, sign, lower, upper in zip(
-                self._joint_ids, self.joints.velocity_limit_radps, self.joints.axis_signs,
-                self.joints.lower_rad, self.joints.upper_rad):
-            low, high = sorted((float(sign * lower), float(sign * upper)))
+        # extends another with wider ranges needs no URDF of its own). They are URDF joint
+        # angles, as q is (core.leg_kinematics: axis_sign relates the URDF angle to the
+        # canonical one and plays no part here).
+        for joint, limit, lower, upper in zip(
+                self._joint_ids, self.joints.velocity_limit_radps, self.joints.lower_rad,
+                self.joints.upper_rad):
             self._pb('changeDynamics', self._body, joint, maxJointVelocity=float(limit))
-            self._pb('changeDynamics', self._body, joint, jointLowerLimit=low,
-                     jointUpperLimit=high)
+            self._pb('changeDynamics', self._body, joint, jointLowerLimit=float(lower),
+                     jointUpperLimit=float(upper))
         for foot in self._foot_ids:
             self._pb('changeDynamics', self._body, foot, lateralFriction=1.0, restitution=0.0)
         info = self._pb('getDynamicsInfo', self._body, -1)

@@ -357,3 +357,19 @@ def test_pybullet_enforces_the_robot_descriptions_joint_ranges():
             reached[name] = float(world.joint_state().q_rad[0])
     assert reached['panther'] == pytest.approx(0.7, abs=0.02)
     assert reached['panther_flip'] == pytest.approx(1.8, abs=0.02)
+
+
+@pytest.mark.parametrize('torque_nm, bound', [(3.0, 'upper_rad'), (-3.0, 'lower_rad')])
+def test_the_joint_ranges_are_in_urdf_angles_whatever_the_axis_sign(torque_nm, bound):
+    """lower_rad/upper_rad are URDF joint angles, as q is: mini_cheetah's knee (axis_sign -1)
+    driven by a constant torque in the air stops at the description's end of its range
+    (its ranges were once mirrored in PyBullet: the standing knee sat on the stop)."""
+    with PyBulletWorld('mini_cheetah', imu_noise=ImuNoise.perfect()) as world:
+        q = nominal_joint_angles(world.robot)
+        world.reset(q, [0.0, 0.0, 2.0])
+        effort = np.zeros(12)
+        effort[2] = torque_nm                                  # FL knee
+        for _ in range(300):                                   # 0.3 s, still in the air
+            world.step(JointCommand(effort))
+        limit = getattr(world.joints, bound)[2]
+        assert world.joint_state().q_rad[2] == pytest.approx(limit, abs=0.02)
