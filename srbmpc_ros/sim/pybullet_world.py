@@ -209,6 +209,14 @@ class PyBulletWorld:
         if missing:
             raise ConfigError(f'robot {self.robot.name!r}: URDF {path} has no links {missing}')
         self._foot_ids = [by_name['link:' + str(feet[leg])] for leg in LEGS]
+        # The links carrying the foot spheres (the shanks) touch no ground: the feet are the
+        # spheres, as the leg layer and the estimator model them. mini_cheetah's shank mesh
+        # reaches 2 mm above its sphere's bottom along the shank and 2 cm to either side, so
+        # at its standing knee angle it already touches the plane, and trotting it carried up
+        # to 55 N (the body rose 6 cm and fell).
+        self._shank_ids = sorted({self._pb('getJointInfo', self._body, foot)[16]
+                                  for foot in self._foot_ids} - {-1})
+        self._no_shank_contact(self._plane)
         # Joint motors off: PyBullet's default velocity motors would hold the joints.
         self._pb('setJointMotorControlArray', self._body, self._joint_ids,
                  pybullet.VELOCITY_CONTROL, forces=[0.0] * NUM_JOINTS)
@@ -232,6 +240,10 @@ class PyBulletWorld:
         # the same as arrays: inertial position in the link frame, link <- inertial rotation
         self._inertial_in_link = np.asarray(info[3], dtype=float)
         self._R_link_inertial = _matrix(info[4])
+
+    def _no_shank_contact(self, ground: int) -> None:
+        for link in self._shank_ids:
+            self._pb('setCollisionFilterPair', self._body, ground, link, -1, 0)
 
     def close(self) -> None:
         """Disconnect from PyBullet (the world is unusable afterwards)."""
@@ -320,6 +332,7 @@ class PyBulletWorld:
                         baseOrientation=pybullet.getQuaternionFromEuler([0.0, -slope_rad,
                                                                          0.0]))
         self._pb('changeDynamics', ramp, -1, lateralFriction=float(friction), restitution=0.0)
+        self._no_shank_contact(ramp)
         self._grounds.append(ramp)
         return ramp
 

@@ -373,3 +373,30 @@ def test_the_joint_ranges_are_in_urdf_angles_whatever_the_axis_sign(torque_nm, b
             world.step(JointCommand(effort))
         limit = getattr(world.joints, bound)[2]
         assert world.joint_state().q_rad[2] == pytest.approx(limit, abs=0.02)
+
+
+FEET_CARRY_WEIGHT_REL_TOL = 0.01
+
+
+@pytest.mark.parametrize('reach_m', [-0.08, 0.08])
+def test_only_the_foot_spheres_touch_the_ground(reach_m):
+    """mini_cheetah (panther's legs collide only through their feet) standing with the feet
+    reach_m ahead of (or behind) the nominal footholds: the foot spheres carry the whole
+    weight. The links that carry them touch no ground (mini_cheetah's shank mesh reaches
+    2 mm above its sphere's bottom and 2 cm to its sides)."""
+    import pybullet
+    with PyBulletWorld('mini_cheetah', imu_noise=ImuNoise.perfect()) as world:
+        feet = world.robot.nominal_feet_body.copy()
+        feet[:, 0] += reach_m
+        feet[:, 2] = -world.robot.nominal_height_m + world.foot_radius_m
+        q = world.kinematics.inverse_all(feet)
+        world.reset(q)
+        command = JointCommand(np.zeros(12), q, np.zeros(12), np.full(12, 100.0),
+                               np.full(12, 2.0))
+        for _ in range(1000):
+            world.step(command)
+        points = pybullet.getContactPoints(bodyA=world._body, bodyB=world._plane,
+                                           physicsClientId=world._client)
+        assert {point[3] for point in points} <= set(world._foot_ids)
+        assert world.foot_contacts().force_world_n[:, 2].sum() == pytest.approx(
+            world.robot.weight_n, rel=FEET_CARRY_WEIGHT_REL_TOL)
