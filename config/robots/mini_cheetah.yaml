@@ -10,10 +10,17 @@ urdf: pybullet_data://mini_cheetah/mini_cheetah.urdf   # from the pybullet_data 
 # its ab/ad and thigh link CoMs off-centre (+y on both sides) and its legs are 63 % of the mass.
 com_offset_m: [-0.00309, 0.01337, -0.03165]
 mass_kg: 8.852                     # URDF: body 3.3 + 4 x (0.54 + 0.634 + 0.064 + 0.15)
-# Whole robot about the CoM at the nominal stance, body frame (composite of the URDF's links,
-# as PyBullet loads them; test_pybullet_world checks it). PyBullet zeroes the thighs'
-# rotational inertia (their URDF tensor breaks the triangle inequality; it warns on load).
-inertia_kgm2: [[0.12217, 0.00039, 0.00250], [0.00039, 0.30044, -0.00313], [0.00250, -0.00313, 0.29486]]
+# The MPC's inertia, about the whole-robot CoM at the nominal stance, body frame: the body,
+# ab/ad and thigh links (composite, as PyBullet loads them), without the shanks and toes,
+# which stay on the ground in stance and do not turn with the body (0.86 kg, 10 % of the mass,
+# but 0.26 m below the CoM: half the whole robot's roll inertia). With the whole composite
+# (urdf_inertia_kgm2) the MPC over-corrected the body's roll and pitch in PyBullet (a
+# two-tick oscillation of the diagonal feet's forces, the body rose 6 cm and fell); MIT's
+# convex MPC uses diag(0.07, 0.26, 0.242) for this robot. test_pybullet_world checks both.
+inertia_kgm2: [[0.05708, 0.00028, -0.00012], [0.00028, 0.21443, -0.00026], [-0.00012, -0.00026, 0.25242]]
+# The whole robot as one rigid body (every link) about its CoM, body frame. PyBullet zeroes
+# the thighs' rotational inertia (their URDF tensor breaks the triangle inequality; it warns).
+urdf_inertia_kgm2: [[0.12217, 0.00039, 0.00250], [0.00039, 0.30044, -0.00313], [0.00250, -0.00313, 0.29486]]
 gravity_mps2: 9.81
 nominal_height_m: 0.26             # chosen: CoM (body-frame origin) height standing; base link ~0.29 m
 # Hip (ab/ad joint) centres from the CoM, body frame: URDF (+-0.19, +-0.049, 0) - com_offset_m.

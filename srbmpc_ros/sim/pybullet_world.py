@@ -515,19 +515,29 @@ class PyBulletWorld:
         return np.array([self._pb('getLinkState', self._body, foot,
                                   computeForwardKinematics=1)[4] for foot in self._foot_ids])
 
-    def composite_inertia(self) -> CompositeInertia:
+    def composite_inertia(self, without_feet_and_shanks: bool = False) -> CompositeInertia:
         """Mass, CoM and inertia about the CoM (body frame) of the whole robot as PyBullet
-        simulates it (masses and principal inertias PyBullet loaded)."""
+        simulates it (masses and principal inertias PyBullet loaded).
+
+        without_feet_and_shanks: the inertia (about the same whole-robot CoM; mass and CoM
+        unchanged) leaves out the foot links and the links carrying them, which stay on the
+        ground in stance and do not turn with the body: what the body's orientation dynamics
+        feel (the MPC's model for robots with heavy legs, e.g. mini_cheetah's inertia_kgm2)."""
         bodies = []
         position, quat = self._pb('getBasePositionAndOrientation', self._body)
-        bodies.append((self._pb('getDynamicsInfo', self._body, -1), position, quat))
+        bodies.append((self._pb('getDynamicsInfo', self._body, -1), position, quat, True))
+        skipped = set(self._foot_ids) | set(self._shank_ids) if without_feet_and_shanks \
+            else set()
         for link in range(self._pb('getNumJoints', self._body)):
             state = self._pb('getLinkState', self._body, link, computeForwardKinematics=1)
-            bodies.append((self._pb('getDynamicsInfo', self._body, link), state[0], state[1]))
-        mass = sum(info[0] for info, _, _ in bodies)
-        com = sum(info[0] * np.asarray(pos) for info, pos, _ in bodies) / mass
+            bodies.append((self._pb('getDynamicsInfo', self._body, link), state[0], state[1],
+                           link not in skipped))
+        mass = sum(info[0] for info, _, _, _ in bodies)
+        com = sum(info[0] * np.asarray(pos) for info, pos, _, _ in bodies) / mass
         inertia = np.zeros((3, 3))
-        for info, pos, quat in bodies:
+        for info, pos, quat, kept in bodies:
+            if not kept:
+                continue
             R = _matrix(quat)
             d = np.asarray(pos) - com
             inertia += R @ np.diag(info[2]) @ R.T + info[0] * (d @ d * np.eye(3) - np.outer(d, d))

@@ -91,7 +91,11 @@ def test_mini_cheetah_description_matches_what_pybullet_simulates():
         whole = world.composite_inertia()
         assert whole.mass_kg == pytest.approx(robot.mass_kg, abs=1e-9)
         np.testing.assert_allclose(whole.com_world, world.ground_truth().p_world, atol=1e-4)
-        np.testing.assert_allclose(whole.inertia_body, robot.inertia_body, atol=2e-4)
+        np.testing.assert_allclose(whole.inertia_body, robot.description['urdf_inertia_kgm2'],
+                                   atol=2e-4)
+        # the MPC's model: without the shanks and toes, about the same CoM
+        moving = world.composite_inertia(without_feet_and_shanks=True)
+        np.testing.assert_allclose(moving.inertia_body, robot.inertia_body, atol=2e-4)
 
 
 @pytest.mark.parametrize('name', ['panther', 'mini_cheetah'])
