@@ -8,10 +8,13 @@ gains chosen per leg.
 Per leg i, with the body estimate (p, v world; R world <- body; w body), q, qd the leg's
 joints, r = FK(q) and J = dFK/dq (body frame):
 - stance: effort = -J^T R^T f_i (f_i world, from the MPC); gains kp = 0 and kd =
-          stance_joint_kd towards the joint velocity that keeps the foot still on the ground,
-          qd_des = J^-1 (-R^T v - w x r) (damping applied by the backend acts on slip only;
-          towards qd = 0 it would brake the leg as the body moves over it, about 1 N m at
-          10 rad/s, and bend the force out of the friction cone when the MPC's is small);
+          stance_joint_kd towards the joint velocity that keeps the foot still on the ground
+          while the body moves at its low-passed velocity (v, w through a first-order filter,
+          STANCE_DAMPING_FILTER_S): qd_des = J^-1 (-R^T v_f - w_f x r). Towards qd = 0 it
+          would brake the leg as the body moves over it (about 1 N m at 10 rad/s) and bend
+          the force out of the friction cone when the MPC's is small; towards the unfiltered
+          estimate it damps nothing (the estimate's velocity is the legs' own odometry), and
+          mini_cheetah's light body then rocked on its heavy legs at 10 Hz and fell;
           a force beyond the torque limits is scaled down as a whole (all joints of the leg
           by the same factor), so it keeps its direction and stays in the friction cone;
 - swing:  p_d, v_d from core.swing (world frame, lift-off point -> foothold + foot radius);
@@ -35,6 +38,9 @@ from .swing import swing_samples
 
 #: bound (rad/s) on a stance leg's no-slip joint velocity target (a stretched leg is singular)
 STANCE_QD_LIMIT_RADPS = 30.0
+#: time constant (s) of the body velocity the stance damping follows: the gait's speed passes,
+#: the body's rocking on its legs (~10 Hz) is damped
+STANCE_DAMPING_FILTER_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -131,6 +137,18 @@ class LegController:
     def reset(self, t_s: float) -> None:
         self._lift_off = np.zeros((NUM_LEGS, 3))
         self._swinging = np.zeros(NUM_LEGS, dtype=bool)
+        self._filtered = None       # (t_s, v_world, w_body) of the stance damping's filter
+
+    def _low_pass(self, t_s: float, v_world: np.ndarray, w_body: np.ndarray):
+        """(v, w) through the first-order filter of STANCE_DAMPING_FILTER_S (the first
+        sample after reset passes unchanged; a step back in time restarts it)."""
+        if self._filtered is None or not t_s >= self._filtered[0]:
+            self._filtered = (t_s, v_world, w_body)
+        else:
+            t0, v0, w0 = self._filtered
+            a = (t_s - t0) / (STANCE_DAMPING_FILTER_S + t_s - t0)
+            self._filtered = (t_s, v0 + a * (v_world - v0), w0 + a * (w_body - w0))
+        return self._filtered[1], self._filtered[2]
 
     def damping(self, q_rad: np.ndarray, kd: float) -> JointCommand:
         """Safe output: joint damping tau = -kd qd, applied by the backend at its rate."""
@@ -167,8 +185,9 @@ class LegController:
             # ground: v_foot,body = -R^T v - w x r (not towards zero joint velocity, which
             # brakes the leg and bends its force out of the friction cone at speed)
             legs = np.flatnonzero(contact)
-            w = np.asarray(x.w_body, dtype=float)
-            still = -np.asarray(x.v_world, dtype=float) @ R - feet[legs] @ so3.hat(w).T
+            v, w = self._low_pass(t_s, np.asarray(x.v_world, dtype=float),
+                                  np.asarray(x.w_body, dtype=float))
+            still = -v @ R - feet[legs] @ so3.hat(w).T
             qd_des[legs] = np.clip(so3.solve3(J[legs], still), -STANCE_QD_LIMIT_RADPS,
                                    STANCE_QD_LIMIT_RADPS)
         starting = swing & ~self._swinging
