@@ -127,3 +127,30 @@ def test_a_stance_force_beyond_the_torque_limits_keeps_its_direction():
         np.testing.assert_allclose(np.cross(applied_force, forces[leg]), 0.0, atol=1e-6)
         assert applied_force @ forces[leg] > 0.0
         assert abs(np.max(np.abs(effort[leg]) / limits[leg]) - 1.0) < 1e-12
+
+
+NO_SLIP_TOL_MPS = 1e-3      # the filter has converged after 1 s of a steady velocity
+ROCKING_PASS_MAX = 0.05     # the share of a sudden body velocity the damping target follows
+
+
+def test_stance_damping_follows_the_gait_speed_and_damps_the_body_rocking():
+    """The stance damping's target is the no-slip joint velocity of the low-passed body
+    velocity: after a steady 0.3 m/s the feet's target velocity is the no-slip one (no
+    braking), and a sudden 0.3 m/s sideways (the body rocking on its legs, here in one 2 ms
+    tick) is not followed: the backend's kd acts against it."""
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    contact, forces = np.ones(4, bool), np.tile([0.0, 0.0, 13.0], (4, 1))
+
+    def target(t, v):
+        x = LegInputs(Q0, np.zeros(12), P0, np.asarray(v, float), np.eye(3), np.zeros(3),
+                      contact, np.zeros(4), np.full(4, 0.2), P0 + KIN.foot_positions(Q0),
+                      forces)
+        command = controller.update(t, x).command
+        return np.einsum('lij,lj->li', KIN.jacobians(Q0), command.qd_des_radps.reshape(4, 3))
+
+    for k in range(500):
+        feet_velocity = target(0.002 * k, [0.3, 0.0, 0.0])
+    np.testing.assert_allclose(feet_velocity, np.tile([-0.3, 0.0, 0.0], (4, 1)),
+                               atol=NO_SLIP_TOL_MPS)
+    feet_velocity = target(1.0, [0.3, 0.3, 0.0])
+    assert np.all(np.abs(feet_velocity[:, 1]) < ROCKING_PASS_MAX * 0.3), feet_velocity
