@@ -209,6 +209,14 @@ class PyBulletWorld:
         if missing:
             raise ConfigError(f'robot {self.robot.name!r}: URDF {path} has no links {missing}')
         self._foot_ids = [by_name['link:' + str(feet[leg])] for leg in LEGS]
+        # The links carrying the foot spheres (the shanks) touch no ground: the feet are the
+        # spheres, as the leg layer and the estimator model them. mini_cheetah's shank mesh
+        # reaches 2 mm above its sphere's bottom along the shank and 2 cm to either side, so
+        # at its standing knee angle it already touches the plane, and trotting it carried up
+        # to 55 N (the body rose 6 cm and fell).
+        self._shank_ids = sorted({self._pb('getJointInfo', self._body, foot)[16]
+                                  for foot in self._foot_ids} - {-1})
+        self._no_shank_contact(self._plane)
         # Joint motors off: PyBullet's default velocity motors would hold the joints.
         self._pb('setJointMotorControlArray', self._body, self._joint_ids,
                  pybullet.VELOCITY_CONTROL, forces=[0.0] * NUM_JOINTS)
@@ -232,6 +240,10 @@ class PyBulletWorld:
         # the same as arrays: inertial position in the link frame, link <- inertial rotation
         self._inertial_in_link = np.asarray(info[3], dtype=float)
         self._R_link_inertial = _matrix(info[4])
+
+    def _no_shank_contact(self, ground: int) -> None:
+        for link in self._shank_ids:
+            self._pb('setCollisionFilterPair', self._body, ground, link, -1, 0)
 
     def close(self) -> None:
         """Disconnect from PyBullet (the world is unusable afterwards)."""
@@ -320,6 +332,7 @@ class PyBulletWorld:
                         baseOrientation=pybullet.getQuaternionFromEuler([0.0, -slope_rad,
                                                                          0.0]))
         self._pb('changeDynamics', ramp, -1, lateralFriction=float(friction), restitution=0.0)
+        self._no_shank_contact(ramp)
         self._grounds.append(ramp)
         return ramp
 
@@ -502,19 +515,29 @@ class PyBulletWorld:
         return np.array([self._pb('getLinkState', self._body, foot,
                                   computeForwardKinematics=1)[4] for foot in self._foot_ids])
 
-    def composite_inertia(self) -> CompositeInertia:
+    def composite_inertia(self, without_feet_and_shanks: bool = False) -> CompositeInertia:
         """Mass, CoM and inertia about the CoM (body frame) of the whole robot as PyBullet
-        simulates it (masses and principal inertias PyBullet loaded)."""
+        simulates it (masses and principal inertias PyBullet loaded).
+
+        without_feet_and_shanks: the inertia (about the same whole-robot CoM; mass and CoM
+        unchanged) leaves out the foot links and the links carrying them, which stay on the
+        ground in stance and do not turn with the body: what the body's orientation dynamics
+        feel (the MPC's model for robots with heavy legs, e.g. mini_cheetah's inertia_kgm2)."""
         bodies = []
         position, quat = self._pb('getBasePositionAndOrientation', self._body)
-        bodies.append((self._pb('getDynamicsInfo', self._body, -1), position, quat))
+        bodies.append((self._pb('getDynamicsInfo', self._body, -1), position, quat, True))
+        skipped = set(self._foot_ids) | set(self._shank_ids) if without_feet_and_shanks \
+            else set()
         for link in range(self._pb('getNumJoints', self._body)):
             state = self._pb('getLinkState', self._body, link, computeForwardKinematics=1)
-            bodies.append((self._pb('getDynamicsInfo', self._body, link), state[0], state[1]))
-        mass = sum(info[0] for info, _, _ in bodies)
-        com = sum(info[0] * np.asarray(pos) for info, pos, _ in bodies) / mass
+            bodies.append((self._pb('getDynamicsInfo', self._body, link), state[0], state[1],
+                           link not in skipped))
+        mass = sum(info[0] for info, _, _, _ in bodies)
+        com = sum(info[0] * np.asarray(pos) for info, pos, _, _ in bodies) / mass
         inertia = np.zeros((3, 3))
-        for info, pos, quat in bodies:
+        for info, pos, quat, kept in bodies:
+            if not kept:
+                continue
             R = _matrix(quat)
             d = np.asarray(pos) - com
             inertia += R @ np.diag(info[2]) @ R.T + info[0] * (d @ d * np.eye(3) - np.outer(d, d))

@@ -91,7 +91,11 @@ def test_mini_cheetah_description_matches_what_pybullet_simulates():
         whole = world.composite_inertia()
         assert whole.mass_kg == pytest.approx(robot.mass_kg, abs=1e-9)
         np.testing.assert_allclose(whole.com_world, world.ground_truth().p_world, atol=1e-4)
-        np.testing.assert_allclose(whole.inertia_body, robot.inertia_body, atol=2e-4)
+        np.testing.assert_allclose(whole.inertia_body, robot.description['urdf_inertia_kgm2'],
+                                   atol=2e-4)
+        # the MPC's model: without the shanks and toes, about the same CoM
+        moving = world.composite_inertia(without_feet_and_shanks=True)
+        np.testing.assert_allclose(moving.inertia_body, robot.inertia_body, atol=2e-4)
 
 
 @pytest.mark.parametrize('name', ['panther', 'mini_cheetah'])
@@ -359,15 +363,44 @@ def test_pybullet_enforces_the_robot_descriptions_joint_ranges():
     assert reached['panther_flip'] == pytest.approx(1.8, abs=0.02)
 
 
-@pytest.mark.parametrize('torque_nm, stop_rad', [(-10.0, 0.4), (10.0, 2.7)])
-def test_joint_ranges_are_in_the_joint_angles_the_encoders_count(torque_nm, stop_rad):
-    """mini_cheetah's knee (axis_sign -1; URDF continuous) stands at +1.56 rad and stops at
-    its description's 0.4 and 2.7 rad: the ranges are not flipped by axis_sign (flipped,
-    the standing knee was outside its range and the robot blew up at the first step)."""
+@pytest.mark.parametrize('torque_nm, bound', [(3.0, 'upper_rad'), (-3.0, 'lower_rad')])
+def test_the_joint_ranges_are_in_urdf_angles_whatever_the_axis_sign(torque_nm, bound):
+    """lower_rad/upper_rad are URDF joint angles, as q is: mini_cheetah's knee (axis_sign -1)
+    driven by a constant torque in the air stops at the description's end of its range
+    (its ranges were once mirrored in PyBullet: the standing knee sat on the stop)."""
     with PyBulletWorld('mini_cheetah', imu_noise=ImuNoise.perfect()) as world:
+        q = nominal_joint_angles(world.robot)
+        world.reset(q, [0.0, 0.0, 2.0])
         effort = np.zeros(12)
-        effort[2] = torque_nm                                   # FL_knee
-        command = JointCommand(effort, np.zeros(12), np.zeros(12), np.zeros(12), np.zeros(12))
-        for _ in range(1500):
+        effort[2] = torque_nm                                  # FL knee
+        for _ in range(300):                                   # 0.3 s, still in the air
+            world.step(JointCommand(effort))
+        limit = getattr(world.joints, bound)[2]
+        assert world.joint_state().q_rad[2] == pytest.approx(limit, abs=0.02)
+
+
+FEET_CARRY_WEIGHT_REL_TOL = 0.01
+
+
+@pytest.mark.parametrize('reach_m', [-0.08, 0.08])
+def test_only_the_foot_spheres_touch_the_ground(reach_m):
+    """mini_cheetah (panther's legs collide only through their feet) standing with the feet
+    reach_m ahead of (or behind) the nominal footholds: the foot spheres carry the whole
+    weight. The links that carry them touch no ground (mini_cheetah's shank mesh reaches
+    2 mm above its sphere's bottom and 2 cm to its sides)."""
+    import pybullet
+    with PyBulletWorld('mini_cheetah', imu_noise=ImuNoise.perfect()) as world:
+        feet = world.robot.nominal_feet_body.copy()
+        feet[:, 0] += reach_m
+        feet[:, 2] = -world.robot.nominal_height_m + world.foot_radius_m
+        q = world.kinematics.inverse_all(feet)
+        world.reset(q)
+        command = JointCommand(np.zeros(12), q, np.zeros(12), np.full(12, 100.0),
+                               np.full(12, 2.0))
+        for _ in range(1000):
             world.step(command)
-        assert float(world.joint_state().q_rad[2]) == pytest.approx(stop_rad, abs=0.02)
+        points = pybullet.getContactPoints(bodyA=world._body, bodyB=world._plane,
+                                           physicsClientId=world._client)
+        assert {point[3] for point in points} <= set(world._foot_ids)
+        assert world.foot_contacts().force_world_n[:, 2].sum() == pytest.approx(
+            world.robot.weight_n, rel=FEET_CARRY_WEIGHT_REL_TOL)
