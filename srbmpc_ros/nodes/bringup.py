@@ -21,6 +21,7 @@ from rclpy.parameter import Parameter
 
 from ..errors import ConfigError, SrbMpcError
 from . import parameters
+from .loop_priority import LoopPriority
 from .node_base import make_executor, spin_until_shutdown
 from .wiring import Wiring, wiring
 
@@ -52,6 +53,7 @@ class Stack:
                 *wired, *common, *overrides.get(name, [])], **extra)
 
         self.nodes = []
+        self.loop_priority = None     # realtime sim: the leg loop first (LoopPriority)
         self.plant = None             # hil: the PyBullet plant driving the CAN cycle
         self.leg_controller = self.estimator = self.scheduler = self.mpc = None
         try:
@@ -94,9 +96,22 @@ class Stack:
             self.scheduler = make(GaitSchedulerNode, 'gait_scheduler_node')
             self.mpc = make(MpcNode, 'mpc_node')
             self.nodes += [self.leg_controller, self.estimator, self.scheduler, self.mpc]
+            if self.realtime and backend == 'sim':
+                self._leg_loop_first()
         except Exception:
             self.destroy()
             raise
+
+    def _leg_loop_first(self) -> None:
+        """Realtime in one process: while a joint_states sample is unanswered, the other
+        nodes' callbacks wait (nodes/loop_priority.py), so the leg controller's answer does
+        not share the GIL with the estimator, the scheduler and the MPC working on the same
+        sample."""
+        self.loop_priority = LoopPriority()
+        self.backend.loop_priority = self.loop_priority
+        self.leg_controller.loop_priority = self.loop_priority
+        for node in (self.estimator, self.scheduler, self.mpc):
+            node.yield_to = self.loop_priority
 
     @property
     def realtime(self) -> bool:

@@ -1,6 +1,7 @@
 """What every node of the stack shares: QoS per mode, raw (serialized) subscriptions and
 publishers, parameter declaration, counters, throttled rejection of bad messages,
 diagnostics, and a `run(node_class)` main for executables."""
+import inspect
 import sys
 import time
 from typing import Callable, Optional, Sequence
@@ -50,6 +51,10 @@ class StackNode(Node):
 
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
+        warm_up_logging()
+        #: realtime, one process: a LoopPriority whose sample this node's callbacks wait
+        #: for (bringup sets it on the nodes other than the loop's source and answerer)
+        self.yield_to = None
         # use_sim_time defaults to true in this stack (the sim always publishes /clock);
         # an explicit value (constructor, -p, --params-file) is kept.
         if 'use_sim_time' not in getattr(self, '_parameter_overrides', {}):
@@ -97,6 +102,8 @@ class StackNode(Node):
         tick = self.rates.tick
 
         def wrapper(msg):
+            if self.yield_to is not None:
+                self.yield_to.wait_turn()
             tick(key)
             try:
                 callback(msg)
@@ -167,6 +174,15 @@ class StackNode(Node):
             if self.counters.get(key, 0):
                 problems.append(f'{self.counters[key]} {key}')
         return problems
+
+
+def warm_up_logging() -> None:
+    """rclpy's logger finds its caller with inspect.getframeinfo, whose first call resolves
+    the file of every loaded module (~800 realpath calls: 130 ms of CPU, 350 ms wall here);
+    a node's first warning, e.g. 'inputs stale' on the first realtime sample, then stalls
+    the loop for many samples. Pay that once at start-up (later calls only resolve modules
+    imported since)."""
+    inspect.getframeinfo(sys._getframe())
 
 
 class CountedPublisher:

@@ -105,6 +105,8 @@ class SimNode(StackNode):
         self.subscribe(JointTrajectory, 'grf', self.on_grf)
         self.subscribe(WrenchStamped, 'sim/push', self.on_push, raw=False)
         self._thread = None
+        #: realtime, one process: the LoopPriority told of each joint_states sample (bringup)
+        self.loop_priority = None
         self._stop = threading.Event()
         if self.lockstep:
             self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
@@ -333,6 +335,8 @@ class SimNode(StackNode):
         while outbox and outbox[0][0] <= now_ns:
             _, name, stamp_ns, data = outbox.pop(0)
             if name == 'joint_states':
+                if self.loop_priority is not None:
+                    self.loop_priority.sample_out(stamp_ns)
                 self.pub_js.publish(data)
                 self.loop.published(stamp_ns, time.monotonic())
             else:
