@@ -329,6 +329,8 @@ class MpcNode(StackNode):
             self.count('no_footholds')
             footholds = feet
         gait = self.core.gait.name
+        if self.yield_to is not None:      # realtime, one process: a joint_states sample
+            self.yield_to.wait_turn()      # that came meanwhile is answered first
         started = time.perf_counter()
         try:
             out = self.core.update(t_ns / cv.NS_PER_S, LocomotionInputs(

@@ -216,9 +216,9 @@ class SimNode(StackNode):
         self._publish_clock()
         js = self.world.joint_state()
         self.pub_imu.publish(cv.imu_bytes(t, self.world.imu()))
-        self.pub_js.publish(self.codec.state_bytes(t, js.q_rad, js.qd_radps, js.tau_nm))
-        if not resend:
+        if not resend:      # before publishing: an answer may arrive before publish returns
             self.loop.published(t, time.monotonic())
+        self.pub_js.publish(self.codec.state_bytes(t, js.q_rad, js.qd_radps, js.tau_nm))
         self._published_ns = t
         self._last_send = time.monotonic()
         if not resend:
@@ -337,8 +337,10 @@ class SimNode(StackNode):
             if name == 'joint_states':
                 if self.loop_priority is not None:
                     self.loop_priority.sample_out(stamp_ns)
-                self.pub_js.publish(data)
+                # before publishing: the answer may come before publish() returns (in one
+                # process the readers' callbacks run while this thread waits for the GIL)
                 self.loop.published(stamp_ns, time.monotonic())
+                self.pub_js.publish(data)
             else:
                 self.pub_imu.publish(data)
 
