@@ -108,8 +108,7 @@ class Stack:
         not share the GIL with the estimator, the scheduler and the MPC working on the same
         sample."""
         self.loop_priority = LoopPriority()
-        self.backend.loop_priority = self.loop_priority
-        self.leg_controller.loop_priority = self.loop_priority
+        self.backend.loop_priority = self.loop_priority     # sample out, command in
         for node in (self.estimator, self.scheduler, self.mpc):
             node.yield_to = self.loop_priority
 

@@ -75,8 +75,6 @@ class LegControllerNode(StackNode):
         self.grfs = PeriodicInput()
         self._gaits = {}
         self._last = None               # (stamp, command bytes)
-        #: realtime, one process: the LoopPriority told of each answer (bringup)
-        self.loop_priority = None
         self.counters.update(commands=0, damping=0, holding=0, nonfinite_legs=0)
         self.q_stand = nominal_joint_angles(self.robot)
         self.pub = self.advertise(JointState, 'joint_commands')
@@ -239,8 +237,6 @@ class LegControllerNode(StackNode):
         self._last = (t, data)
         self.count('commands')
         self.pub.publish(data)
-        if self.loop_priority is not None:
-            self.loop_priority.answered(t)
 
 
     def _flip_command(self, t: int, stance, out, q_rad, estimate):

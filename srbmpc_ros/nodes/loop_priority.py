@@ -3,16 +3,17 @@
 CPython runs one thread's Python code at a time (the GIL). In bringup's realtime layout every
 node spins in its own thread, so a joint_states sample reaches the leg controller and the
 estimator (and the MPC's and the scheduler's joint-state subscriptions) at the same instant,
-and all of them compute at once: the leg controller's answer, ~1 ms of CPU, then takes the
-sum of everyone's work in wall time (measured: median 2.2 ms wall for 1.1 ms CPU; with an
-MPC tick beside it 10-20 ms). A robot's loop wants the command first and the rest after.
+and all of them compute at once: the leg controller's answer then takes the sum of
+everyone's work in wall time (measured at factor 0.05: median 2.2 ms wall for 1.1 ms of CPU,
+p99 7.9 ms for 2.3 ms; the estimator's 1.5 ms on the same sample overlapped every slow
+answer). A robot's loop wants the command first and the rest after.
 
-LoopPriority lets the sample's source (the sim's realtime thread) mark a joint_states sample
-as out, the leg controller mark it answered, and every other node's subscription callback
-wait while a sample is out and unanswered (releasing the GIL), at most `budget_s` of wall
-time from the sample's publication, so a lost sample or a missing leg controller delays the
-others by at most that. Nothing here changes what is computed, only when: lock-step never
-uses it.
+LoopPriority lets the sample's source (the sim: its realtime thread publishes the sample,
+its executor receives the joint_commands stamped with it) mark a joint_states sample as out
+and as answered, and makes every other node's subscription callback wait while a sample is
+out and unanswered (releasing the GIL), at most `budget_s` of wall time from the sample's
+publication, so a lost sample or a missing leg controller delays the others by at most
+that. Nothing here changes what is computed, only when: lock-step never uses it.
 """
 import threading
 import time
@@ -42,8 +43,8 @@ class LoopPriority:
         self._idle.clear()
 
     def answered(self, stamp_ns: int) -> None:
-        """The command for stamp_ns went out (one for a later sample answers this one too:
-        the leg controller acts on the newest sample)."""
+        """The command stamped stamp_ns arrived (one for a later sample answers this one
+        too: the leg controller acts on the newest sample)."""
         if stamp_ns >= self._stamp_ns:
             self._idle.set()
 

@@ -105,7 +105,8 @@ class SimNode(StackNode):
         self.subscribe(JointTrajectory, 'grf', self.on_grf)
         self.subscribe(WrenchStamped, 'sim/push', self.on_push, raw=False)
         self._thread = None
-        #: realtime, one process: the LoopPriority told of each joint_states sample (bringup)
+        #: realtime, one process: the LoopPriority told of each joint_states sample and of
+        #: the command that answers it (bringup)
         self.loop_priority = None
         self._stop = threading.Event()
         if self.lockstep:
@@ -135,6 +136,8 @@ class SimNode(StackNode):
         t_ns, command = self.codec.command_from_bytes(data)
         self.count('commands')
         self.loop.answered(t_ns, time.monotonic())
+        if self.loop_priority is not None:     # the loop closed: the others may go on
+            self.loop_priority.answered(t_ns)
         if self.lockstep:
             if self._published_ns is not None and t_ns >= self._published_ns:
                 self._commands[t_ns] = command
