@@ -106,8 +106,11 @@ class Stack:
         """Realtime in one process: while a joint_states sample is unanswered, the other
         nodes' callbacks wait (nodes/loop_priority.py), so the leg controller's answer does
         not share the GIL with the estimator, the scheduler and the MPC working on the same
-        sample."""
-        self.loop_priority = LoopPriority()
+        sample; at most half a sample period, so they still get the other half when the leg
+        controller is slow or gone."""
+        p = self.backend.params          # half a joint_states period of wall time
+        self.loop_priority = LoopPriority(
+            0.5 / (p['joint_state_rate_hz'] * p['real_time_factor']))
         self.backend.loop_priority = self.loop_priority     # sample out, command in
         for node in (self.estimator, self.scheduler, self.mpc):
             node.yield_to = self.loop_priority

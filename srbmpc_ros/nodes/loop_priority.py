@@ -25,7 +25,7 @@ class LoopPriority:
     """A joint_states sample out and not yet answered: the other callbacks wait.
     budget_s: the longest (wall) wait after a sample's publication."""
 
-    def __init__(self, budget_s: float = 0.004) -> None:
+    def __init__(self, budget_s: float = 0.001) -> None:
         if not budget_s > 0.0:
             raise ConfigError(f'loop priority budget must be > 0 s, got {budget_s}')
         self.budget_s = float(budget_s)
