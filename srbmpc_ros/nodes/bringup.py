@@ -4,8 +4,10 @@
 backend sim: sim_node (PyBullet), lock-step by default; hardware: hardware_interface_node
 (CAN; imported only then), realtime on the wall clock. The wiring sets use_sim_time, mode
 and robot for every node; other global `-p name:=value` arguments reach every node that
-declares them. In realtime the MPC node spins in its own thread (its own executor), so an
-MPC tick never delays the leg loop. Hardware-in-the-loop rehearsal: `-p backend:=hardware
+declares them. In realtime every node spins in its own thread (its own executor), and with
+the sim the leg loop goes first: while a joint_states sample is unanswered the estimator's,
+scheduler's and MPC's callbacks wait (nodes/loop_priority.py), so they do not share the GIL
+with the leg controller's answer. Hardware-in-the-loop rehearsal: `-p backend:=hardware
 -p hil:=true [-p hil_rate_hz:=500] [-p protocol:=mit] [-p mode:=realtime
 -p real_time_factor:=0.1]`: the hardware node on emulated drives over the in-process virtual
 CAN bus, whose motors are the joints of the PyBullet robot of nodes/hil_plant.py (lock-step
