@@ -4,8 +4,10 @@
 backend sim: sim_node (PyBullet), lock-step by default; hardware: hardware_interface_node
 (CAN; imported only then), realtime on the wall clock. The wiring sets use_sim_time, mode
 and robot for every node; other global `-p name:=value` arguments reach every node that
-declares them. In realtime the MPC node spins in its own thread (its own executor), so an
-MPC tick never delays the leg loop. Hardware-in-the-loop rehearsal: `-p backend:=hardware
+declares them. In realtime every node spins in its own thread (its own executor), and with
+the sim the leg loop goes first: while a joint_states sample is unanswered the estimator's,
+scheduler's and MPC's callbacks wait (nodes/loop_priority.py), so they do not share the GIL
+with the leg controller's answer. Hardware-in-the-loop rehearsal: `-p backend:=hardware
 -p hil:=true [-p hil_rate_hz:=500] [-p protocol:=mit] [-p mode:=realtime
 -p real_time_factor:=0.1]`: the hardware node on emulated drives over the in-process virtual
 CAN bus, whose motors are the joints of the PyBullet robot of nodes/hil_plant.py (lock-step
@@ -21,6 +23,7 @@ from rclpy.parameter import Parameter
 
 from ..errors import ConfigError, SrbMpcError
 from . import parameters
+from .loop_priority import LoopPriority
 from .node_base import make_executor, spin_until_shutdown
 from .wiring import Wiring, wiring
 
@@ -52,6 +55,7 @@ class Stack:
                 *wired, *common, *overrides.get(name, [])], **extra)
 
         self.nodes = []
+        self.loop_priority = None     # realtime sim: the leg loop first (LoopPriority)
         self.plant = None             # hil: the PyBullet plant driving the CAN cycle
         self.leg_controller = self.estimator = self.scheduler = self.mpc = None
         try:
@@ -94,9 +98,24 @@ class Stack:
             self.scheduler = make(GaitSchedulerNode, 'gait_scheduler_node')
             self.mpc = make(MpcNode, 'mpc_node')
             self.nodes += [self.leg_controller, self.estimator, self.scheduler, self.mpc]
+            if self.realtime and backend == 'sim':
+                self._leg_loop_first()
         except Exception:
             self.destroy()
             raise
+
+    def _leg_loop_first(self) -> None:
+        """Realtime in one process: while a joint_states sample is unanswered, the other
+        nodes' callbacks wait (nodes/loop_priority.py), so the leg controller's answer does
+        not share the GIL with the estimator, the scheduler and the MPC working on the same
+        sample; at most half a sample period, so they still get the other half when the leg
+        controller is slow or gone."""
+        p = self.backend.params          # half a joint_states period of wall time
+        self.loop_priority = LoopPriority(
+            0.5 / (p['joint_state_rate_hz'] * p['real_time_factor']))
+        self.backend.loop_priority = self.loop_priority     # sample out, command in
+        for node in (self.estimator, self.scheduler, self.mpc):
+            node.yield_to = self.loop_priority
 
     @property
     def realtime(self) -> bool:

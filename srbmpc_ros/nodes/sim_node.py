@@ -105,6 +105,9 @@ class SimNode(StackNode):
         self.subscribe(JointTrajectory, 'grf', self.on_grf)
         self.subscribe(WrenchStamped, 'sim/push', self.on_push, raw=False)
         self._thread = None
+        #: realtime, one process: the LoopPriority told of each joint_states sample and of
+        #: the command that answers it (bringup)
+        self.loop_priority = None
         self._stop = threading.Event()
         if self.lockstep:
             self.create_timer(0.02, self.watchdog, clock=self.wall_clock)
@@ -133,6 +136,8 @@ class SimNode(StackNode):
         t_ns, command = self.codec.command_from_bytes(data)
         self.count('commands')
         self.loop.answered(t_ns, time.monotonic())
+        if self.loop_priority is not None:     # the loop closed: the others may go on
+            self.loop_priority.answered(t_ns)
         if self.lockstep:
             if self._published_ns is not None and t_ns >= self._published_ns:
                 self._commands[t_ns] = command
@@ -214,9 +219,9 @@ class SimNode(StackNode):
         self._publish_clock()
         js = self.world.joint_state()
         self.pub_imu.publish(cv.imu_bytes(t, self.world.imu()))
-        self.pub_js.publish(self.codec.state_bytes(t, js.q_rad, js.qd_radps, js.tau_nm))
-        if not resend:
+        if not resend:      # before publishing: an answer may arrive before publish returns
             self.loop.published(t, time.monotonic())
+        self.pub_js.publish(self.codec.state_bytes(t, js.q_rad, js.qd_radps, js.tau_nm))
         self._published_ns = t
         self._last_send = time.monotonic()
         if not resend:
@@ -333,8 +338,12 @@ class SimNode(StackNode):
         while outbox and outbox[0][0] <= now_ns:
             _, name, stamp_ns, data = outbox.pop(0)
             if name == 'joint_states':
-                self.pub_js.publish(data)
+                if self.loop_priority is not None:
+                    self.loop_priority.sample_out(stamp_ns)
+                # before publishing: the answer may come before publish() returns (in one
+                # process the readers' callbacks run while this thread waits for the GIL)
                 self.loop.published(stamp_ns, time.monotonic())
+                self.pub_js.publish(data)
             else:
                 self.pub_imu.publish(data)
 
