@@ -4,8 +4,9 @@ sensor QoS, depth-1 control topics, every node in its own executor thread; nothi
 
 Judged on ground truth with the lock-step thresholds (test_stack_lockstep.py). The factor
 is one this machine sustains: SRBMPC_REALTIME_FACTOR (default 0.05 for the short default-
-tier run, which must pass on a loaded machine; the slow tier's 20 s trot uses
-SRBMPC_REALTIME_FACTOR_SLOW, default 0.25). Missed deadlines and latency are printed (the
+tier run, which must pass on a loaded machine; the slow tier's 20 s trots use
+SRBMPC_REALTIME_FACTOR_SLOW, default 0.1: at 0.25 both failed at load 6-10 here, where the
+sim itself slipped to 0.18-0.19 of real time). Missed deadlines and latency are printed (the
 benchmark, srbmpc_bench_stack, reports them against targets; a test does not fail on time).
 """
 import os
@@ -23,7 +24,7 @@ SPEED_TOLERANCE = 0.10
 ESTIMATOR_DRIFT_FRACTION = 0.05
 ESTIMATOR_VELOCITY_RMS_MPS = 0.05
 FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.05'))
-FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.25'))
+FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.1'))
 
 
 def _realtime_trot(duration_s, factor, vx=0.3):
