@@ -71,6 +71,7 @@ leg_controller:                    # chosen, as panther's scaled to the heavier 
   swing_joint_kp: 10.0             # N m/rad
   swing_joint_kd: 0.5              # N m s/rad
   stance_joint_kd: 2.0             # N m s/rad: at 0.2 the robot cannot stand under torque control (roll diverges in 0.1 s); 1.0 still rolled
+  stance_damping_filter_s: 0.1     # s: the no-slip damping target from the low-passed body velocity (unfiltered: rocks at ~10 Hz and falls standing)
 estimator:                         # chosen, as panther's
   process_accel_density: 0.5        # m s^-2 / sqrt(Hz)
   process_position_density: 0.002   # m / sqrt(Hz)

@@ -10,7 +10,7 @@ joints, r = FK(q) and J = dFK/dq (body frame):
 - stance: effort = -J^T R^T f_i (f_i world, from the MPC); gains kp = 0 and kd =
           stance_joint_kd towards the joint velocity that keeps the foot still on the ground
           while the body moves at its low-passed velocity (v, w through a first-order filter,
-          STANCE_DAMPING_FILTER_S): qd_des = s J^-1 (-R^T v_f - w_f x r), s =
+          stance_damping_filter_s, 0: none): qd_des = s J^-1 (-R^T v_f - w_f x r), s =
           stance_damping_no_slip (1: the backend's damping acts on slip only; 0: towards
           qd = 0, which brakes the leg as the body moves over it, about 1 N m at 10 rad/s, and
           bends the force out of the friction cone when the MPC's is small). Towards the
@@ -39,9 +39,6 @@ from .swing import swing_samples
 
 #: bound (rad/s) on a stance leg's no-slip joint velocity target (a stretched leg is singular)
 STANCE_QD_LIMIT_RADPS = 30.0
-#: time constant (s) of the body velocity the stance damping follows: the gait's speed passes,
-#: the body's rocking on its legs (~10 Hz) is damped
-STANCE_DAMPING_FILTER_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -59,6 +56,10 @@ class LegControllerGains:
     # slip only; 0: towards qd = 0, which also damps the body's motion over the feet, as a
     # robot whose stand needs joint damping, e.g. mini_cheetah at stance_joint_kd 2.0, does)
     stance_damping_no_slip: float = 1.0
+    # time constant (s) of the body velocity that target follows (0: unfiltered): a light
+    # body rocking on heavy legs (mini_cheetah, ~10 Hz) needs it damped, the gait's speed
+    # passes; panther's bound needs it unfiltered (0.1 s: estimator velocity error 0.12 m/s)
+    stance_damping_filter_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('swing_kp_cartesian_npm', 'swing_kd_cartesian_nspm'):
@@ -72,6 +73,10 @@ class LegControllerGains:
             if not (np.isfinite(value) and value >= 0.0):
                 raise ConfigError(f'leg controller {name} must be finite and >= 0, got '
                                   f'{value!r}')
+        if not (np.isfinite(self.stance_damping_filter_s)
+                and 0.0 <= self.stance_damping_filter_s <= 1.0):
+            raise ConfigError(f'leg controller stance_damping_filter_s must be in [0, 1] s, '
+                              f'got {self.stance_damping_filter_s!r}')
         if not 0.0 <= self.stance_damping_no_slip <= 1.0:
             raise ConfigError(f'leg controller stance_damping_no_slip must be in [0, 1], got '
                               f'{self.stance_damping_no_slip!r}')
@@ -148,13 +153,15 @@ class LegController:
         self._filtered = None       # (t_s, v_world, w_body) of the stance damping's filter
 
     def _low_pass(self, t_s: float, v_world: np.ndarray, w_body: np.ndarray):
-        """(v, w) through the first-order filter of STANCE_DAMPING_FILTER_S (the first
-        sample after reset passes unchanged; a step back in time restarts it)."""
-        if self._filtered is None or not t_s >= self._filtered[0]:
+        """(v, w) through the first-order filter of gains.stance_damping_filter_s (0: passed
+        unchanged; the first sample after reset passes unchanged; a step back in time
+        restarts it)."""
+        tau = self.gains.stance_damping_filter_s
+        if tau <= 0.0 or self._filtered is None or not t_s >= self._filtered[0]:
             self._filtered = (t_s, v_world, w_body)
         else:
             t0, v0, w0 = self._filtered
-            a = (t_s - t0) / (STANCE_DAMPING_FILTER_S + t_s - t0)
+            a = (t_s - t0) / (tau + t_s - t0)
             self._filtered = (t_s, v0 + a * (v_world - v0), w0 + a * (w_body - w0))
         return self._filtered[1], self._filtered[2]
 

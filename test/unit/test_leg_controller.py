@@ -1,4 +1,6 @@
 """core.leg_controller: stance law, swing start, limits, no NaN."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -151,11 +153,12 @@ ROCKING_PASS_MAX = 0.05     # the share of a sudden body velocity the damping ta
 
 
 def test_stance_damping_follows_the_gait_speed_and_damps_the_body_rocking():
-    """The stance damping's target is the no-slip joint velocity of the low-passed body
-    velocity: after a steady 0.3 m/s the feet's target velocity is the no-slip one (no
-    braking), and a sudden 0.3 m/s sideways (the body rocking on its legs, here in one 2 ms
-    tick) is not followed: the backend's kd acts against it."""
-    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    """With stance_damping_filter_s 0.1 s (mini_cheetah's) the stance damping's target is
+    the no-slip joint velocity of the low-passed body velocity: after a steady 0.3 m/s the
+    feet's target velocity is the no-slip one (no braking), and a sudden 0.3 m/s sideways
+    (the body rocking on its legs, here in one 2 ms tick) is not followed: the backend's kd
+    acts against it. Unfiltered (0, the default) the target follows it at once."""
+    controller = LegController(KIN, replace(GAINS, stance_damping_filter_s=0.1), 0.015, LIMITS)
     contact, forces = np.ones(4, bool), np.tile([0.0, 0.0, 13.0], (4, 1))
 
     def target(t, v):
@@ -171,3 +174,8 @@ def test_stance_damping_follows_the_gait_speed_and_damps_the_body_rocking():
                                atol=NO_SLIP_TOL_MPS)
     feet_velocity = target(1.0, [0.3, 0.3, 0.0])
     assert np.all(np.abs(feet_velocity[:, 1]) < ROCKING_PASS_MAX * 0.3), feet_velocity
+    controller = LegController(KIN, GAINS, 0.015, LIMITS)
+    target(0.0, [0.3, 0.0, 0.0])
+    np.testing.assert_allclose(target(0.002, [0.3, 0.3, 0.0])[:, 1], -0.3, atol=NO_SLIP_TOL_MPS)
+    with pytest.raises(ConfigError, match='stance_damping_filter_s'):
+        replace(GAINS, stance_damping_filter_s=-0.1)
