@@ -64,7 +64,7 @@ def test_bench_stack_quick_run_writes_the_documented_json(tmp_path):
     assert {(r['setup'], r['mode']) for r in rows} == SETUP_MODES
     for row in rows:
         assert row['design'] == 'working tree'
-        assert 'error' not in row, row
+        assert 'error' not in row, (row['setup'], row['mode'], row.get('error'))
         for name in ROW_FIGURES:
             assert isinstance(row[name], float), (name, row)
         assert row['rtf'] > 0.0 and row['latency_median_ms'] >= 0.0
