@@ -92,8 +92,8 @@ def test_flip_takes_off_the_ramp_through_the_nodes():
 
 @pytest.mark.xfail(strict=True, reason='does not land yet: at mu 0.8 the feet slip on the '
                    'ramp (take-off speed 1.6 of 2.5 m/s), 25 deg orientation error at '
-                   'take-off grows in flight; max |pitch| 69 deg, touchdown error 103 deg, '
-                   'tilt 58 deg at 1 s')
+                   'take-off grows in flight; max |pitch| 89.8 deg, touchdown error 103 deg, '
+                   'tilt 90 deg 0.5 s after touchdown')
 def test_flip_lands_upright():
     record, R = flip_run()
     max_pitch = float(np.degrees(np.abs(record.rpy[:, 1])).max())
