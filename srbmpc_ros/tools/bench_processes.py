@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 from ..nodes import conversions as cv
 from ..nodes.node_base import RELIABLE, make_executor
 from ..nodes.wiring import CONTROL_NODES
-from .processes import Children, child_environment, node_command
+from .processes import Children, child_environment, node_command, tail
 from .stack_demo import Probe, Record, _record
 
 PAUSE_AT_START_S = 1e-6
@@ -132,7 +132,9 @@ def _run(mode: str, duration_s: float, factor: float, vx: float, yaw_rate: float
                 executor.spin_once(timeout_sec=0.05)
                 children.check()
                 if time.monotonic() > deadline:
-                    raise TimeoutError(what)
+                    ends = '; '.join(f'{p.args[2]}: {tail(p, 300)!r}'
+                                     for p in children.processes)
+                    raise TimeoutError(f'{what} (children stderr: {ends})')
 
         sim_args = list(common) + ['-p', f'stop_after_s:={PAUSE_AT_START_S:.9f}']
         if mode == 'realtime':
