@@ -125,15 +125,7 @@ class LegControllerNode(StackNode):
 
     def on_estimate(self, data: bytes) -> None:
         state = cv.odometry_from_bytes(data)
-        self._estimates[state.t_ns] = state
-        if len(self._estimates) > 200:
-            del self._estimates[min(self._estimates)]
-        if self.lockstep:
-            self.process()
-
-    def on_plan(self, data: bytes) -> None:
-        plan = cv.contact_plan_from_bytes(data)
-        self.plans.add(plan.t_ns, plan.step_ns, plan)
+        self.keep_recent(self._estimates, state.t_ns, state)
         if self.lockstep:
             self.process()
 

@@ -61,6 +61,7 @@ WEIGHT_KEYS = tuple([f'weights.{stage}.{term}' for stage in ('stage', 'terminal'
 
 class MpcNode(StackNode):
     TABLE = parameters.MPC
+    PROCESS_ON_PLAN = True          # a tick may be waiting for its plan in realtime too
 
     def __init__(self, **kwargs) -> None:
         super().__init__('mpc_node', **kwargs)
@@ -196,11 +197,6 @@ class MpcNode(StackNode):
     # ---- inputs --------------------------------------------------------------------------
     def on_cmd_vel(self, msg: Twist) -> None:
         self.command = cv.command_from_twist(msg, self._height())
-
-    def on_plan(self, data: bytes) -> None:
-        plan = cv.contact_plan_from_bytes(data)
-        self.plans.add(plan.t_ns, plan.step_ns, plan)
-        self.process()
 
     def on_footholds(self, data: bytes) -> None:
         t_ns, points = cv.footholds_from_bytes(data)

@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..errors import ConfigError, MessageError
+from . import conversions as cv
 from . import parameters
 from .rates import RateMonitor
 
@@ -48,6 +49,8 @@ class StackNode(Node):
     """A node with a parameter table, counters and a diagnostics publisher."""
 
     TABLE: Sequence[parameters.Param] = ()
+    #: re-evaluate on every contact plan in realtime too (lock-step nodes always do)
+    PROCESS_ON_PLAN = False
 
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
@@ -79,6 +82,21 @@ class StackNode(Node):
         for change in changes:
             if change.name in self.params:
                 self.params[change.name] = change.value
+
+    def on_plan(self, data: bytes) -> None:
+        """contact_plan, for nodes with self.plans (a PeriodicInput) and process(): the one
+        decode and validation path (conversions), then re-evaluate in lock-step."""
+        plan = cv.contact_plan_from_bytes(data)
+        self.plans.add(plan.t_ns, plan.step_ns, plan)
+        if self.lockstep or self.PROCESS_ON_PLAN:
+            self.process()
+
+    @staticmethod
+    def keep_recent(store: dict, t_ns: int, value, limit: int = 200) -> None:
+        """store[t_ns] = value, dropping the oldest stamp beyond limit entries."""
+        store[t_ns] = value
+        if len(store) > limit:
+            del store[min(store)]
 
     def count(self, key: str, increment: int = 1) -> None:
         self.counters[key] = self.counters.get(key, 0) + increment

@@ -93,15 +93,7 @@ class StateEstimatorNode(StackNode):
 
     def on_truth(self, data: bytes) -> None:
         truth = cv.odometry_from_bytes(data)
-        self._truth[truth.t_ns] = truth
-        if len(self._truth) > 200:
-            del self._truth[min(self._truth)]
-        if self.lockstep:
-            self.process()
-
-    def on_plan(self, data: bytes) -> None:
-        plan = cv.contact_plan_from_bytes(data)
-        self.plans.add(plan.t_ns, plan.step_ns, plan)
+        self.keep_recent(self._truth, truth.t_ns, truth)
         if self.lockstep:
             self.process()
 
