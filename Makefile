@@ -41,7 +41,7 @@ demo-srb: install
 	$(BIN)/python -m srbmpc_ros.tools.demo --out $(OUT)
 
 test: install
-	$(BIN)/python -m pytest -m 'not slow' test
+	$(BIN)/python -m pytest -m 'not slow' --durations=15 test
 
 test-all: install
 	$(BIN)/python -m pytest test
