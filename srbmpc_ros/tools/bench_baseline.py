@@ -31,12 +31,16 @@ if sys.path and Path(sys.path[0] or '.').resolve() == HERE.parent:
     del sys.path[0]              # a script's folder would shadow nothing, but keep it clean
 
 
-def _loop_stats_class():
-    path = HERE.parents[1] / 'nodes' / 'loop_stats.py'
-    spec = importlib.util.spec_from_file_location('_bench_loop_stats', path)
+def _module(relative: str, name: str):
+    """One of this tree's standalone modules, loaded by path (the package is the baseline's)."""
+    spec = importlib.util.spec_from_file_location(name, HERE.parents[1] / relative)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.LoopStats
+    return module
+
+
+def _loop_stats_class():
+    return _module('nodes/loop_stats.py', '_bench_loop_stats').LoopStats
 
 
 SIMS = []
@@ -87,11 +91,8 @@ def instrument() -> None:
 
 
 def calibration_s() -> float:
-    t0 = time.process_time()
-    s = 0
-    for i in range(10_000_000):
-        s += i
-    return time.process_time() - t0
+    """tools/calibration.calibration_s, the same figure as the working tree's rows."""
+    return _module('tools/calibration.py', '_bench_calibration').calibration_s()
 
 
 def _figures(record, loop: dict) -> dict:

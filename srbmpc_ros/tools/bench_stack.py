@@ -36,6 +36,7 @@ import time
 from pathlib import Path
 from typing import Callable, List, Optional
 
+from .calibration import calibration_s
 from . import bench_report as report
 
 DEFAULT_FACTORS = (1.0, 0.5, 0.25, 0.1, 0.05, 0.02)
@@ -44,15 +45,6 @@ FIGURES = ('rtf', 'latency_median_ms', 'latency_p99_ms', 'deadline_miss_fraction
 #: wall seconds a run needs beyond its sim time (start-up and shut-down), for the budget
 STARTUP_S = {'one_process': 4.0, 'separate_processes': 12.0, 'core_only': 3.0,
              'baseline': 15.0}
-
-
-def calibration_s() -> float:
-    """CPU seconds of the fixed pure-Python loop (the machine's speed right now)."""
-    t0 = time.process_time()
-    s = 0
-    for i in range(10_000_000):
-        s += i
-    return time.process_time() - t0
 
 
 class Bench:
