@@ -22,6 +22,16 @@ from srbmpc_ros.nodes.node_base import make_executor  # noqa: E402
 WALL_LIMIT_S = 300.0
 
 
+def _paused_stack(context):
+    """The sim stack paused at t = 0 (stop_after_s ~0) and an executor spinning its nodes."""
+    stack = Stack('sim', 'panther', context=context, overrides={'sim_node': [
+        Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9)]})
+    executor = make_executor('events', context)
+    for node in stack.nodes:
+        executor.add_node(node)
+    return stack, executor
+
+
 def _run_to(stack, executor, t_s):
     sim = stack.backend
     sim.set_parameters([Parameter('stop_after_s', Parameter.Type.DOUBLE, t_s)])
@@ -37,11 +47,7 @@ def test_gain_and_weight_changes_apply_at_the_next_tick_and_bad_values_are_refus
     rclpy.init(context=context)
     stack = None
     try:
-        stack = Stack('sim', 'panther', context=context, overrides={'sim_node': [
-            Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9)]})
-        executor = make_executor('events', context)
-        for node in stack.nodes:
-            executor.add_node(node)
+        stack, executor = _paused_stack(context)
         commands = []
         original = stack.backend.on_command
 
@@ -119,11 +125,7 @@ def test_a_stance_duration_change_retimes_the_plan_from_the_next_stride():
     rclpy.init(context=context)
     stack = None
     try:
-        stack = Stack('sim', 'panther', context=context, overrides={'sim_node': [
-            Parameter('stop_after_s', Parameter.Type.DOUBLE, 1e-9)]})
-        executor = make_executor('events', context)
-        for node in stack.nodes:
-            executor.add_node(node)
+        stack, executor = _paused_stack(context)
         scheduler = stack.scheduler
         spy = scheduler.pub_plan = _PlanSpy(scheduler.pub_plan)
         _run_to(stack, executor, 0.42)
