@@ -33,6 +33,7 @@ from ..errors import ConfigError
 from ..nodes import conversions as cv
 from ..nodes.bringup import Stack
 from ..nodes.node_base import RELIABLE, make_executor
+from .run_data import ground_normal
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
@@ -305,8 +306,7 @@ def ground_relative(p_world: np.ndarray, rpy: np.ndarray, slope_rad: float = 0.0
     body_z = np.column_stack([np.cos(y) * np.sin(q) * np.cos(r) + np.sin(y) * np.sin(r),
                               np.sin(y) * np.sin(q) * np.cos(r) - np.cos(y) * np.sin(r),
                               np.cos(q) * np.cos(r)])
-    normal = np.array([-np.sin(slope_rad), 0.0, np.cos(slope_rad)])
-    return height, np.degrees(np.arccos(np.clip(body_z @ normal, -1.0, 1.0)))
+    return height, np.degrees(np.arccos(np.clip(body_z @ ground_normal(slope_rad), -1.0, 1.0)))
 
 
 def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None) -> dict:
