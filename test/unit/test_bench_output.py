@@ -45,6 +45,12 @@ def _no_nan(name):
     raise ValueError(f'{name} in the JSON')
 
 
+# Slow tier, not for its length (about 25 s): on a loaded machine its separate-process
+# lock-step row can stall at start-up (17 December, CI with a CPU burner: the sim waited
+# the 10 s lock-step timeout at t = 0.004 s for a command that did not come, and the row
+# timed out with "the sim did not step"; 3 failures in about 9 runs). That is a bug of the
+# separate-process lock-step start, open; the schema check must not hide behind it in CI.
+@pytest.mark.slow
 @pytest.mark.ros
 def test_bench_stack_quick_run_writes_the_documented_json(tmp_path):
     """srbmpc_bench_stack --quick (0.3 s runs; the figures are not asserted, the schema is):
