@@ -55,6 +55,12 @@ from .lockstep import PeriodicInput
 from .node_base import StackNode, run
 
 
+#: realtime: an estimate stamped up to this much before the tick time is the tick's (the
+#: estimator publishes at the joint-state rate, 2 ms at 500 Hz, and its stamps jitter; the
+#: first one at or after the tick time would make every tick up to a sample period late and
+#: stretch the MPC's step: 446 of 500 bound ticks at 10 ms came). Lock-step: 0.
+REALTIME_TICK_SLACK_NS = 1_000_000
+
 WEIGHT_KEYS = tuple([f'weights.{stage}.{term}' for stage in ('stage', 'terminal')
                      for term in parameters.WEIGHT_TERMS] + ['weights.input'])
 
@@ -90,6 +96,7 @@ class MpcNode(StackNode):
         self._estimates, self._joints = {}, {}
         self.plans = PeriodicInput()
         self._next_tick = None
+        self._slack_ns = 0 if self.lockstep else REALTIME_TICK_SLACK_NS
         self._last = None                # (stamp, grf bytes)
         self._reset = False
         self.last_output = None
@@ -222,7 +229,7 @@ class MpcNode(StackNode):
             if self.lockstep and t_ns == self._last[0]:
                 self.pub.publish(self._last[1])     # a lock-step resend: answer again
             return
-        if self._next_tick is not None and t_ns < self._next_tick:
+        if self._next_tick is not None and t_ns < self._next_tick - self._slack_ns:
             return                     # between ticks: not decoded
         state = cv.odometry_from_bytes(data)
         if self._next_tick is None:
@@ -248,7 +255,8 @@ class MpcNode(StackNode):
             joints = self._joints.get(t) or (self._joints[max(self._joints)]
                                              if self._joints else None)
             self._tick(t, estimate, joints)
-            self._estimates = {s: v for s, v in self._estimates.items() if s >= self._next_tick}
+            self._estimates = {s: v for s, v in self._estimates.items()
+                               if s >= self._next_tick - self._slack_ns}
             if self.lockstep:
                 self._joints = {s: v for s, v in self._joints.items() if s > t}
 
@@ -291,11 +299,21 @@ class MpcNode(StackNode):
         step_ns = self.step_ns
         data = cv.grf_bytes(cv.GrfPlan(t_ns, step_ns, forces))
         self._last = (t_ns, data)
-        self._next_tick = t_ns + step_ns
+        self._next_tick = self._following_tick(t_ns, step_ns)
         self.pub.publish(data)
         self._publish_status(t_ns, plan, out)
         if out is not None:
             self._publish_reference(t_ns, out.reference)
+
+    def _following_tick(self, t_ns: int, step_ns: int) -> int:
+        """The next tick time. Lock-step: one step after this tick's stamp. Realtime: on the
+        tick grid (this tick's due time plus a step), so the stamps' jitter and the sensor
+        period do not stretch the MPC's step; a tick a whole step late restarts the grid
+        from its own stamp (no burst of catch-up ticks)."""
+        due = self._next_tick
+        if self.lockstep or due is None or t_ns - due >= step_ns:
+            return t_ns + step_ns
+        return due + step_ns
 
     def _solve(self, t_ns: int, estimate, joints, plan):
         """One MPC tick on fresh inputs; None when the plan names an unknown gait."""

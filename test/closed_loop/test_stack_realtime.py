@@ -6,8 +6,10 @@ Judged on ground truth with the lock-step thresholds (test_stack_lockstep.py). T
 is one this machine sustains: SRBMPC_REALTIME_FACTOR (default 0.05 for the short default-
 tier run, which must pass on a loaded machine; the slow tier's 20 s trots use
 SRBMPC_REALTIME_FACTOR_SLOW, default 0.1: at 0.25 both failed at load 6-10 here, where the
-sim itself slipped to 0.18-0.19 of real time). Missed deadlines and latency are printed (the
-benchmark, srbmpc_bench_stack, reports them against targets; a test does not fail on time).
+sim itself slipped to 0.18-0.19 of real time; the flight gaits, SRBMPC_REALTIME_FACTOR_GAITS,
+default 0.05: the transitions at 0.1 fell at load ~4, 40 % of leg deadlines missed). Missed
+deadlines and latency are printed (the benchmark, srbmpc_bench_stack, reports them against
+targets; a test does not fail on time).
 """
 import os
 
@@ -18,13 +20,19 @@ pytest.importorskip('pybullet')
 pytestmark = pytest.mark.ros
 
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
+from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
+
+from gait_runs import (assert_clean, assert_no_fall, assert_transitions_followed,  # noqa: E402
+                       judge, ramp, transitions_scenario)
 
 SPEED_TOLERANCE = 0.10
 ESTIMATOR_DRIFT_FRACTION = 0.05
 ESTIMATOR_VELOCITY_RMS_MPS = 0.05
 FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.05'))
 FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.1'))
+FACTOR_GAITS = float(os.environ.get('SRBMPC_REALTIME_FACTOR_GAITS', '0.05'))
+TICK_TOLERANCE = 0.02
 
 
 def _realtime_trot(duration_s, factor, vx=0.3):
@@ -69,3 +77,35 @@ def test_realtime_trot_20s_as_separate_processes():
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
     assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
     assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+
+
+@pytest.mark.slow
+def test_realtime_bound_at_1mps():
+    """The bound at 1.0 m/s (ramped from rest at 1 m/s^2) on the wall clock, judged as the
+    lock-step gait tests judge it (test_stack_gaits): no fall, clean, mean speed of the last
+    2 s within 10 %, and the MPC ticked at the preset's 0.01 s step (within 2 %: in realtime
+    it ticks on its step grid on whichever estimate is nearest)."""
+    duration_s = 5.0
+    record = run_stack(Scenario(duration_s=duration_s, commands=ramp(1.0),
+                                gaits=[(0.0, 'bound')], mode='realtime',
+                                real_time_factor=FACTOR_GAITS))
+    s = judge(record)
+    print({**s, 'loop': record.loop, 'factor': FACTOR_GAITS})
+    assert_no_fall(s)
+    assert_clean(s)
+    assert abs(s['mean_vx_last_2s_mps'] - 1.0) < SPEED_TOLERANCE * 1.0, s
+    expected_ticks = duration_s / load_gait('bound').mpc_dt_s
+    assert abs(s['mpc_ticks'] - expected_ticks) < TICK_TOLERANCE * expected_ticks, s
+
+
+@pytest.mark.slow
+def test_realtime_stand_trot_bound_trot_stand():
+    """The lock-step transition run (gait_runs.transitions_scenario: the scheduler's `gait`
+    switched at run time while walking) on the wall clock: no fall, clean, each switch
+    followed, standing at the end."""
+    record = run_stack(transitions_scenario(mode='realtime', real_time_factor=FACTOR_GAITS))
+    s = judge(record)
+    print({**s, 'loop': record.loop, 'factor': FACTOR_GAITS})
+    assert_no_fall(s)
+    assert_clean(s)
+    assert_transitions_followed(record, s)

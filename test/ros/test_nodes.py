@@ -273,3 +273,29 @@ def test_parameter_table_rows_are_well_formed():
                 assert p.range[0] <= p.default <= p.range[1] or p.default == 0.0
 
 
+
+
+def test_realtime_mpc_ticks_on_its_step_grid_despite_jittered_estimate_stamps(harness):
+    """Realtime: estimates at 500 Hz whose stamps jitter by up to +-0.4 ms; the MPC ticks
+    once per MPC step, each tick within 1 ms of its grid time (the sample nearest to it),
+    instead of on the first sample at or after the previous tick plus a step, which made
+    about one tick in ten a sample late (446 of 500 bound ticks)."""
+    from rclpy.serialization import serialize_message
+    mpc = harness.add(MpcNode(context=harness.context, parameter_overrides=REALTIME))
+    harness.record(JointTrajectory, 'grf')
+    assert harness.wait_matched()
+    step_ns = mpc.step_ns
+    rng = np.random.default_rng(3)
+    n_steps = 10
+    samples = np.arange(0, n_steps * step_ns, 2_000_000)
+    stamps = samples + rng.integers(-400_000, 400_001, samples.size)
+    stamps[0] = 0
+    for k, t_ns in enumerate(stamps):
+        mpc.on_joints(serialize_message(_joints(int(t_ns))))
+        mpc.on_estimate(serialize_message(_odometry(int(t_ns))))
+    assert harness.spin_until(lambda: len(harness.received['grf']) >= n_steps)
+    ticks = np.array([cv.grf_from_msg(m).t_ns for m in harness.received['grf']])
+    grid = np.round(ticks / step_ns) * step_ns
+    assert len(ticks) == n_steps, ticks
+    assert np.all(np.abs(ticks - grid) <= 1_000_000), ticks - grid
+    np.testing.assert_array_equal(grid, np.arange(n_steps) * step_ns)

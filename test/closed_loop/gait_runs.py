@@ -1,0 +1,93 @@
+"""Shared by the PyBullet gait tests, lock-step (test_stack_gaits) and realtime
+(test_stack_realtime): the command ramp, the transition sequence, and the judge on ground
+truth (no fall: height above half the nominal, tilt under 45 deg; clean: no lock-step
+timeout, QP failure or recovery stand, estimator velocity RMS under 0.05 m/s)."""
+import numpy as np
+
+from srbmpc_ros.core.gait import load_gait
+from srbmpc_ros.core.robot import load_robot
+from srbmpc_ros.tools.stack_demo import Scenario, summary
+
+NOMINAL_HEIGHT_M = load_robot('panther').nominal_height_m
+MIN_HEIGHT_FRACTION = 0.5
+MAX_TILT_DEG = 45.0
+SPEED_TOLERANCE = 0.10
+RAMP_MPS2 = 1.0
+RAMP_STEP_S = 0.1
+TICK_TOLERANCE = 0.02
+STANDING_SPEED_MPS = 0.02       # "standing": mean speed of the last 0.5 s below this
+ESTIMATOR_VELOCITY_RMS_MPS = 0.05
+
+
+def ramp(vx: float, start_s: float = 0.0):
+    """cmd_vel steps from rest to vx at RAMP_MPS2, starting at start_s."""
+    steps = int(round(vx / (RAMP_MPS2 * RAMP_STEP_S)))
+    return [(0.0, 0.0, 0.0, 0.0)] + [
+        (round(start_s + k * RAMP_STEP_S, 6), min(vx, k * RAMP_MPS2 * RAMP_STEP_S), 0.0, 0.0)
+        for k in range(1, steps + 1)]
+
+
+def judge(record) -> dict:
+    """No-fall figures over every ground-truth sample, the mean speed of the last 2 s and
+    the counters the tests check."""
+    t, p = record.t_s, record.p
+    roll, pitch = record.rpy[:, 0], record.rpy[:, 1]
+    tilt = np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0)))
+    last = t >= t[-1] - 2.0
+    c = record.counters
+    return {
+        'sim_s': float(t[-1]), 'wall_s': round(record.wall_s, 1),
+        'min_height_m': float(p[:, 2].min()), 'max_tilt_deg': float(tilt.max()),
+        'mean_vx_last_2s_mps': float((p[last][-1, 0] - p[last][0, 0])
+                                     / (t[last][-1] - t[last][0])),
+        'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
+        'qp_failures': c['mpc_node'].get('qp_failures', 0),
+        'recovery_stands': c['gait_scheduler_node'].get('recovery_stands', 0),
+        'mpc_ticks': c['mpc_node'].get('ticks', 0),
+        'estimator_velocity_rms_mps': summary(record, NOMINAL_HEIGHT_M)[
+            'estimator_velocity_rms_mps'],
+    }
+
+
+def assert_no_fall(s: dict) -> None:
+    assert s['min_height_m'] > MIN_HEIGHT_FRACTION * NOMINAL_HEIGHT_M, s
+    assert s['max_tilt_deg'] < MAX_TILT_DEG, s
+
+
+def assert_clean(s: dict) -> None:
+    assert s['timeouts'] == 0 and s['qp_failures'] == 0, s
+    assert s['recovery_stands'] == 0, s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+
+#: stand, trot from 1 s (walking from 1.5 s, 0.5 m/s at 2.5 s), bound from 3 s (1.0 m/s at
+#: 4.5 s), trot from 6 s (slowing to 0.3 m/s at 7.5 s, 0 at 8 s), stand from 8.5 s
+TRANSITION_SPEEDS = [(0.0, 0.0), (1.5, 0.0), (2.5, 0.5), (3.5, 0.5), (4.5, 1.0), (5.5, 1.0),
+                     (6.5, 0.5), (7.5, 0.3), (8.0, 0.0)]
+TRANSITION_GAITS = [(0.0, 'stand'), (1.0, 'trot'), (3.0, 'bound'), (6.0, 'trot'),
+                    (8.5, 'stand')]
+
+
+def transitions_scenario(**kwargs) -> Scenario:
+    """The stand -> trot -> bound -> trot -> stand run (10 s), cmd_vel in RAMP_STEP_S steps."""
+    commands, last = [], None
+    for t in np.arange(0.0, 8.0 + 1e-9, RAMP_STEP_S):
+        vx = round(float(np.interp(t, *zip(*TRANSITION_SPEEDS))), 6)
+        if vx != last:
+            commands.append((round(float(t), 6), vx, 0.0, 0.0))
+            last = vx
+    return Scenario(duration_s=10.0, commands=commands, gaits=TRANSITION_GAITS, **kwargs)
+
+
+def assert_transitions_followed(record, s: dict) -> None:
+    """Each switch reached the scheduler and, through the plan, the MPC; the MPC step
+    followed the presets (0.01 s while bounding, about 3 s; 0.02 s else, within 5 %); the
+    robot stands at the end (speed of the last 0.5 s, height within 1 cm of the nominal)."""
+    counters = record.counters
+    assert counters['gait_scheduler_node']['gait_switches'] == 4, counters
+    assert counters['mpc_node']['gait_switches'] >= 4, counters   # the plan carried each
+    expected = 3.0 / load_gait('bound').mpc_dt_s + 7.0 / load_gait('trot').mpc_dt_s
+    assert abs(s['mpc_ticks'] - expected) < 0.05 * expected, s
+    end = record.t_s >= record.t_s[-1] - 0.5
+    speed = np.linalg.norm(record.p[end][-1, :2] - record.p[end][0, :2]) / 0.5
+    assert speed < STANDING_SPEED_MPS, speed
+    assert abs(record.p[-1, 2] - NOMINAL_HEIGHT_M) < 0.01, s
