@@ -9,6 +9,14 @@ the orientation and body rate at t (interpolated between the IMU samples around 
 nearest one when t is past the newest), and corrects with the leg kinematics at t. With
 identical stamps (lock-step simulation) this is exactly StateEstimator.update.
 
+Realtime intake (`offer_joints` / `offer_imu`): a joint-state sample waits until an IMU
+sample stamped at or after it is in (then its attitude and rate are interpolated, not a
+sample held from up to a period before), at most until the next joint-state sample comes
+(then it is estimated with what is there). Without the wait, an IMU that samples with the
+encoders (the same stamps) and whose message arrives just after theirs had every sample
+dropped as late: the filter ran on one stale sample until it timed out (the bound in
+PyBullet at offset 0 fell). One sample waits at most: memory stays bounded.
+
 Counted (`counters`): estimates, late joint states (stamp not after the last one: dropped),
 late IMU samples (stamp not after the filter time: unusable for propagation, dropped),
 duplicates, IMU gaps (spacing above 1.5 nominal periods: a dropped sample), IMU buffer
@@ -17,7 +25,7 @@ overflows, joint states without a usable IMU sample (none yet, or the newest old
 """
 from bisect import insort
 from dataclasses import dataclass
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -58,6 +66,7 @@ class SensorFusion:
         self._imu: List[tuple] = []             # (t_s, reading) sorted by stamp
         self._last_joint_t: Optional[float] = None
         self._newest_imu_t: Optional[float] = None
+        self._waiting: Optional[tuple] = None   # realtime: (tag, t_s, q, qd, contact)
         self.counters: Dict[str, int] = {key: 0 for key in self.COUNTERS}
 
     @property
@@ -86,6 +95,35 @@ class SensorFusion:
     def has_imu_at_or_after(self, t_s: float) -> bool:
         """Whether an IMU sample stamped >= t_s is buffered (lock-step waits for it)."""
         return bool(self._imu) and self._imu[-1][0] >= t_s
+
+    def offer_joints(self, tag, t_s: float, q_rad: np.ndarray, qd_radps: np.ndarray,
+                     contact: np.ndarray) -> List[Tuple[object, Optional[StateEstimate]]]:
+        """Realtime intake of one joint-state sample (tag: the caller's key, e.g. its stamp
+        in ns): [(tag, estimate or None)] of the samples estimated now, in stamp order: the
+        one that was waiting (its IMU did not come before this sample), then this one if an
+        IMU sample at or after t_s is in (else it waits). Raises MessageError for bad
+        values."""
+        out = []
+        if self._waiting is not None:
+            out.append(self._estimate_waiting())
+        if self.has_imu_at_or_after(float(t_s)) or (
+                self._last_joint_t is not None and float(t_s) <= self._last_joint_t):
+            out.append((tag, self.add_joints(t_s, q_rad, qd_radps, contact)))
+        else:
+            self._waiting = (tag, float(t_s), q_rad, qd_radps, contact)
+        return out
+
+    def offer_imu(self, reading: ImuReading) -> List[Tuple[object, Optional[StateEstimate]]]:
+        """Realtime intake of one IMU sample: [(tag, estimate or None)] of the waiting
+        joint-state sample if this one completes it, else []."""
+        self.add_imu(reading)
+        if self._waiting is not None and self.has_imu_at_or_after(self._waiting[1]):
+            return [self._estimate_waiting()]
+        return []
+
+    def _estimate_waiting(self):
+        (tag, *sample), self._waiting = self._waiting, None
+        return tag, self.add_joints(*sample)
 
     def add_joints(self, t_s: float, q_rad: np.ndarray, qd_radps: np.ndarray,
                    contact: np.ndarray) -> Optional[StateEstimate]:

@@ -10,7 +10,8 @@ stamped with it. The IMU and the encoders may have their own stamps, rates and l
 filter propagates on the IMU samples and corrects with the leg kinematics at each joint-state
 stamp (late, out-of-order and missing samples are counted).
 Lock-step: the estimate for t waits for an IMU sample at or after t and the newest plan
-stamped before t; realtime: it is computed as soon as the joint state arrives.
+stamped before t; realtime: it waits for an IMU sample at or after t at most until the next
+joint state arrives (core.sensor_fusion's realtime intake), with the newest plan.
 source ground_truth (evaluation only, e.g. the flip in PyBullet): no filter; the estimate of
 each joint_states stamp is the simulator's ground_truth/odom of that stamp (lock-step waits
 for it; realtime takes the newest one up to the stamp), re-stamped.
@@ -87,7 +88,11 @@ class StateEstimatorNode(StackNode):
 
     # ---- inputs --------------------------------------------------------------------------
     def on_imu(self, data: bytes) -> None:
-        self.fusion.add_imu(cv.imu_from_bytes(data))
+        reading = cv.imu_from_bytes(data)
+        if not self.lockstep and self._truth is None:
+            self._publish_all(self.fusion.offer_imu(reading))
+            return
+        self.fusion.add_imu(reading)
         if self.lockstep:
             self.process()
 
@@ -106,7 +111,12 @@ class StateEstimatorNode(StackNode):
                 self.count('late_joint_states')
             return
         if not self.lockstep:
-            self._estimate(state)
+            if self._truth is not None:
+                self._publish_truth(state.t_ns)
+            else:
+                self._publish_all(self.fusion.offer_joints(
+                    state.t_ns, state.t_ns / cv.NS_PER_S, state.q_rad, state.qd_radps,
+                    self._contact(state.t_ns)))
             return
         if all(s.t_ns != state.t_ns for s in self._joints):
             self._joints.append(state)
@@ -154,8 +164,14 @@ class StateEstimatorNode(StackNode):
         if self._truth is not None:
             self._publish_truth(t_ns)
             return
-        estimate = self.fusion.add_joints(t_ns / cv.NS_PER_S, state.q_rad, state.qd_radps,
-                                          self._contact(t_ns))
+        self._publish(t_ns, self.fusion.add_joints(t_ns / cv.NS_PER_S, state.q_rad,
+                                                   state.qd_radps, self._contact(t_ns)))
+
+    def _publish_all(self, estimates) -> None:
+        for t_ns, estimate in estimates:
+            self._publish(t_ns, estimate)
+
+    def _publish(self, t_ns: int, estimate) -> None:
         if estimate is None:
             return
         data = cv.odometry_bytes(t_ns, estimate.p_world, estimate.quat_xyzw, estimate.v_world,

@@ -45,7 +45,15 @@ def test_identical_stamps_give_exactly_the_synchronous_estimator(robot):
     assert fusion.counters['estimates'] == 251
 
 
-def test_independent_stamps_jitter_latency_and_drops_give_an_estimate_per_joint_state(robot):
+@pytest.mark.parametrize('imu_offset_s, imu_latency_s', [
+    (IMU_OFFSET_S, IMU_LATENCY_S),     # the IMU a quarter period after the encoders
+    (0.0, JOINT_LATENCY_S)])           # sampled with them, arriving just before or after
+def test_independent_stamps_jitter_latency_and_drops_give_an_estimate_per_joint_state(
+        robot, imu_offset_s, imu_latency_s):
+    """The realtime intake (offer_joints / offer_imu, the node's path) in arrival order: an
+    estimate for every joint-state sample after the first IMU sample, accurate, buffers
+    bounded. With the IMU on the encoders' stamps and arriving after them half of the time,
+    estimating each joint state on arrival (add_joints) dropped every IMU sample as late."""
     trot = SyntheticTrot(robot)
     rng = np.random.default_rng(6)
     seconds = 4.0
@@ -59,37 +67,38 @@ def test_independent_stamps_jitter_latency_and_drops_give_an_estimate_per_joint_
         if rng.uniform() < DROP_RATE:
             drops += 1
             continue
-        stamp = k * PERIOD_S + IMU_OFFSET_S + rng.uniform(-JITTER_S, JITTER_S)
-        events.append((stamp + IMU_LATENCY_S + rng.uniform(0.0, JITTER_S), 'imu',
-                       imu_sample(trot, stamp, rng)))
+        stamp = k * PERIOD_S + imu_offset_s + rng.uniform(-JITTER_S, JITTER_S)
+        events.append((max(stamp, 0.0) + imu_latency_s + rng.uniform(0.0, JITTER_S), 'imu',
+                       imu_sample(trot, max(stamp, 0.0), rng)))
     events.sort(key=lambda e: e[0])
     fusion = SensorFusion(StateEstimator.from_robot(robot),
                           FusionSettings(imu_period_s=PERIOD_S))
-    errors, missing, largest_buffer = [], 0, 0
+    truth = {}
+    estimates, largest_buffer = {}, 0
     first = None
     for _, kind, payload in events:
         if kind == 'imu':
-            fusion.add_imu(payload)
+            out = fusion.offer_imu(payload)
             first = payload.t_s if first is None else first
             largest_buffer = max(largest_buffer, fusion.buffered_imu)
-            continue
-        stamp, q, qd, contact, v_true = payload
-        estimate = fusion.add_joints(stamp, q, qd, contact)
-        if first is None:           # start-up: no IMU sample yet
-            continue
-        if estimate is None:
-            missing += 1
-            continue
-        errors.append(estimate.v_world - v_true)
+        else:
+            stamp, q, qd, contact, v_true = payload
+            truth[stamp] = (v_true, first is not None)
+            out = fusion.offer_joints(stamp, stamp, q, qd, contact)
+        estimates.update(out)
     print(fusion.counters, 'drops', drops, 'largest buffer', largest_buffer)
-    assert missing == 0, fusion.counters
-    assert len(errors) >= len(joints) - 2
+    after_start = [stamp for stamp, (_, started) in truth.items() if started]
+    missing = [stamp for stamp in after_start[:-1] if estimates.get(stamp) is None]
+    assert not missing, (len(missing), fusion.counters)    # the last one may still wait
+    errors = [estimates[s].v_world - truth[s][0] for s in after_start[:-1]]
     rms = float(np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1))))
     assert rms < VELOCITY_RMS_TOL_MPS, rms
-    drift = np.linalg.norm(estimate.p_world[:2] - trot.p(stamp)[:2])
+    stamp = after_start[-2]
+    drift = np.linalg.norm(estimates[stamp].p_world[:2] - trot.p(stamp)[:2])
     assert drift < DRIFT_FRACTION * np.linalg.norm(trot.p(stamp)[:2] - trot.p(0.0)[:2])
     assert largest_buffer <= 4            # bounded: samples are consumed as they are used
     assert fusion.counters['imu_gaps'] >= drops - 2
+    assert fusion.counters['late_imu'] <= drops + 2
 
 
 def test_late_and_duplicate_samples_are_counted_and_dropped(robot):
