@@ -80,21 +80,22 @@ def test_realtime_trot_20s_as_separate_processes():
 
 
 @pytest.mark.slow
-def test_realtime_bound_at_1mps():
-    """The bound at 1.0 m/s (ramped from rest at 1 m/s^2) on the wall clock, judged as the
-    lock-step gait tests judge it (test_stack_gaits): no fall, clean, mean speed of the last
-    2 s within 10 %, and the MPC ticked at the preset's 0.01 s step (within 2 %: in realtime
-    it ticks on its step grid on whichever estimate is nearest)."""
+@pytest.mark.parametrize('gait, vx', [('bound', 1.0), ('pace', 0.4), ('gallop', 0.8),
+                                      ('pronk', 0.3)])
+def test_realtime_flight_gaits_at_their_speeds(gait, vx):
+    """The flight gaits at the lock-step tests' speeds (ramped from rest at 1 m/s^2) on the
+    wall clock, judged as test_stack_gaits judges them: no fall, clean, mean speed of the
+    last 2 s within 10 %, and the MPC ticked at the preset's step (within 2 %: in realtime
+    it ticks on its step grid, on whichever estimate is nearest)."""
     duration_s = 5.0
-    record = run_stack(Scenario(duration_s=duration_s, commands=ramp(1.0),
-                                gaits=[(0.0, 'bound')], mode='realtime',
-                                real_time_factor=FACTOR_GAITS))
+    record = run_stack(Scenario(duration_s=duration_s, commands=ramp(vx), gaits=[(0.0, gait)],
+                                mode='realtime', real_time_factor=FACTOR_GAITS))
     s = judge(record)
-    print({**s, 'loop': record.loop, 'factor': FACTOR_GAITS})
+    print(gait, vx, {**s, 'loop': record.loop, 'factor': FACTOR_GAITS})
     assert_no_fall(s)
     assert_clean(s)
-    assert abs(s['mean_vx_last_2s_mps'] - 1.0) < SPEED_TOLERANCE * 1.0, s
-    expected_ticks = duration_s / load_gait('bound').mpc_dt_s
+    assert abs(s['mean_vx_last_2s_mps'] - vx) < SPEED_TOLERANCE * vx, s
+    expected_ticks = duration_s / load_gait(gait).mpc_dt_s
     assert abs(s['mpc_ticks'] - expected_ticks) < TICK_TOLERANCE * expected_ticks, s
 
 
