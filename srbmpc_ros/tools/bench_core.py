@@ -34,6 +34,7 @@ from ..core.weights import load_weights
 from ..core.state_estimator import StateEstimator
 from ..nodes import parameters
 from ..sim.pybullet_world import ImuNoise, PyBulletWorld
+from .run_data import fallen, ground_relative
 
 NS_PER_S = 1_000_000_000
 
@@ -166,6 +167,8 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
                 'deadline_miss_fraction': 0.0, 'samples': len(latencies), 'cpu_s': cpu,
                 'distance_m': float(truth.p_world[0] - p0[0]),
                 'final_height_m': float(truth.p_world[2]),
-                'fell': bool(truth.p_world[2] < 0.6 * robot.nominal_height_m)}
+                'fell': bool(fallen(*ground_relative(truth.p_world[None],
+                                                     truth.R_world_body[None, :, 2]),
+                                    robot.nominal_height_m)[0])}
     finally:
         world.close()

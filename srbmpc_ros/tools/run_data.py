@@ -98,6 +98,31 @@ def ground_normal(slope_rad: float) -> np.ndarray:
     return np.array([-np.sin(slope_rad), 0.0, np.cos(slope_rad)])
 
 
+#: A fall, on a run's ground truth (the one definition of every PyBullet test, demo and
+#: benchmark): the body below FALL_HEIGHT_FRACTION x the nominal height above the ground
+#: under it, or its z axis more than FALL_TILT_DEG from the ground's normal (on a slope,
+#: world z and world tilt would flag walking downhill or standing across the slope).
+FALL_HEIGHT_FRACTION = 0.5
+FALL_TILT_DEG = 45.0
+
+
+def ground_relative(p_world: np.ndarray, body_z_world: np.ndarray, slope_rad: float = 0.0):
+    """Height (K,) m of the body above the ground vertically below it and tilt (K,) deg of
+    its z axis from the ground's normal, on the plane z = tan(slope_rad) x (uphill towards
+    +x), from positions p_world (K, 3) m and body z axes body_z_world (K, 3) (the third
+    column of R_world_body)."""
+    p, z = np.asarray(p_world, float), np.asarray(body_z_world, float)
+    height = p[:, 2] - np.tan(slope_rad) * p[:, 0]
+    return height, np.degrees(np.arccos(np.clip(z @ ground_normal(slope_rad), -1.0, 1.0)))
+
+
+def fallen(height_m: np.ndarray, tilt_deg: np.ndarray, nominal_height_m: float) -> np.ndarray:
+    """(K,) bool: the samples that count as fallen (FALL_HEIGHT_FRACTION, FALL_TILT_DEG),
+    from ground_relative's height and tilt."""
+    return (np.asarray(height_m) < FALL_HEIGHT_FRACTION * nominal_height_m) | \
+        (np.asarray(tilt_deg) > FALL_TILT_DEG)
+
+
 def friction_margin(forces_world: np.ndarray, mu: float, normal: np.ndarray) -> np.ndarray:
     """(..., 4) mu f_n - |f_t| (N) of forces (..., 4, 3); >= 0 inside the friction cone."""
     normal = np.asarray(normal, float) / np.linalg.norm(normal)

@@ -9,8 +9,9 @@ Definitions (all on the header stamps, i.e. simulated time):
   from the first to the last ground-truth sample, over that time;
 - lateral error: the component of p_xy(t) - p_cmd_xy(t) along the commanded heading's left
   axis (m); height error: p_z(t) - commanded height (mpc_node height_m, 0: nominal);
-- fell: body height below FALL_HEIGHT_FRACTION x nominal or tilt (angle between body z and
-  world z) above FALL_TILT_DEG, on /ground_truth/odom; fell_at_s: the first such sample;
+- fell: run_data.fallen (the body below half its nominal height above the ground under it,
+  or tilted more than 45 deg from the ground's normal, RunData.ground_normal), on
+  /ground_truth/odom; fell_at_s: the first such sample;
 - estimator errors: /state_estimate minus /ground_truth/odom at the same stamps, RMS of the
   position error norm (m) and of the world-velocity error norm (m/s);
 - solve times: /mpc/status solve_ms of the ticks whose QP ran (qp_status 0, 1, 2);
@@ -23,10 +24,8 @@ from typing import Dict, Optional, Sequence, Tuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .run_data import RunData, nearest
+from .run_data import RunData, fallen, ground_relative, nearest
 
-FALL_HEIGHT_FRACTION = 0.5
-FALL_TILT_DEG = 45.0
 SOLVED_STATUSES = (0.0, 1.0, 2.0)
 
 #: (column, unit / meaning) in table order
@@ -38,7 +37,7 @@ COLUMNS: Tuple[Tuple[str, str], ...] = (
     ('max_roll_deg', 'max |roll|'),
     ('max_pitch_deg', 'max |pitch|'),
     ('min_height_m', 'min body height'),
-    ('fell', 'height < 0.5 nominal or tilt > 45 deg'),
+    ('fell', 'height above the ground < 0.5 nominal or tilt from its normal > 45 deg'),
     ('fell_at_s', 'first such sample'),
     ('lateral_rms_m', 'RMS lateral error against the commanded path'),
     ('lateral_max_m', 'max |lateral error|'),
@@ -93,7 +92,7 @@ def run_metrics(data: RunData, commands: Sequence[Sequence[float]], nominal_heig
     truth = data.truth
     if truth is not None and len(truth.t_s) > 1:
         out.update(_truth_metrics(truth, commands, nominal_height_m,
-                                  height_cmd_m or nominal_height_m))
+                                  height_cmd_m or nominal_height_m, data.ground_normal))
         if data.estimate is not None:
             match = nearest(data.estimate.t_s, truth.t_s, 5e-4)
             ok = match >= 0
@@ -112,15 +111,16 @@ def run_metrics(data: RunData, commands: Sequence[Sequence[float]], nominal_heig
     return out
 
 
-def _truth_metrics(truth, commands, nominal_height_m: float, height_cmd_m: float) -> dict:
+def _truth_metrics(truth, commands, nominal_height_m: float, height_cmd_m: float,
+                   normal: np.ndarray) -> dict:
     t, p, R = truth.t_s, truth.p_world, truth.R_world_body
     yaw, pitch, roll = Rotation.from_matrix(R).as_euler('ZYX').T
     span = float(t[-1] - t[0])
     cmd_xy, cmd_yaw = commanded_path(t, commands, p[0, :2], float(yaw[0]))
     left = np.stack([-np.sin(cmd_yaw), np.cos(cmd_yaw)], axis=1)
     lateral = np.sum((p[:, :2] - cmd_xy) * left, axis=1)
-    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
-    down = (p[:, 2] < FALL_HEIGHT_FRACTION * nominal_height_m) | (tilt > FALL_TILT_DEG)
+    slope = float(np.arctan2(-normal[0], normal[2]))
+    down = fallen(*ground_relative(p, R[:, :, 2], slope), nominal_height_m)
     return {
         'sim_s': float(t[-1]),
         'distance_m': float(np.linalg.norm(p[-1, :2] - p[0, :2])),

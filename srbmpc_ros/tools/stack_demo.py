@@ -33,7 +33,7 @@ from ..errors import ConfigError
 from ..nodes import conversions as cv
 from ..nodes.bringup import Stack
 from ..nodes.node_base import RELIABLE, make_executor
-from .run_data import ground_normal
+from .run_data import fallen, ground_relative
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
@@ -289,37 +289,26 @@ def _record(probe: Probe, wall: float, counters: dict) -> Record:
         wall_s=wall, counters=counters, latency_ms=probe.latencies_ms())
 
 
-#: summary()'s fall: the body below this fraction of the nominal height above the ground
-#: under it, or its z axis tilted more than FALL_TILT_DEG from the ground's normal
-FALL_HEIGHT_FRACTION = 0.6
-FALL_TILT_DEG = 20.0
-
-
-def ground_relative(p_world: np.ndarray, rpy: np.ndarray, slope_rad: float = 0.0):
-    """Height (K,) m of the body above the ground vertically below it and tilt (K,) deg of
-    its z axis from the ground's normal, on the sim's plane z = tan(slope_rad) x (uphill
-    towards +x), from positions p_world (K, 3) m and roll, pitch, yaw rpy (K, 3) rad (ZYX,
-    world <- body)."""
-    p, rpy = np.asarray(p_world, float), np.asarray(rpy, float)
-    height = p[:, 2] - np.tan(slope_rad) * p[:, 0]
+def body_z_of(rpy: np.ndarray) -> np.ndarray:
+    """(K, 3) body z axes in the world from roll, pitch, yaw rpy (K, 3) rad (ZYX, world <-
+    body)."""
+    rpy = np.asarray(rpy, float)
     r, q, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
-    body_z = np.column_stack([np.cos(y) * np.sin(q) * np.cos(r) + np.sin(y) * np.sin(r),
-                              np.sin(y) * np.sin(q) * np.cos(r) - np.cos(y) * np.sin(r),
-                              np.cos(q) * np.cos(r)])
-    return height, np.degrees(np.arccos(np.clip(body_z @ ground_normal(slope_rad), -1.0, 1.0)))
+    return np.column_stack([np.cos(y) * np.sin(q) * np.cos(r) + np.sin(y) * np.sin(r),
+                            np.sin(y) * np.sin(q) * np.cos(r) - np.cos(y) * np.sin(r),
+                            np.cos(q) * np.cos(r)])
 
 
 def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None) -> dict:
     """Distance, mean speed, heights, falls, timeouts, QP failures, estimator errors.
 
-    fell: the body's height above the ground under it (record.slope_rad's plane) below
-    FALL_HEIGHT_FRACTION x nominal_height_m, or its tilt from the ground's normal above
-    FALL_TILT_DEG (on a slope, world z and world tilt would flag walking downhill / standing
-    along the slope). height_mean_m, height_min_m: world z."""
+    fell: run_data.fallen on the height above the ground under the body (record.slope_rad's
+    plane) and the tilt from its normal (max_tilt_to_ground_deg, height_above_ground_min_m:
+    a test that wants the body more upright than "not fallen" asserts on those).
+    height_mean_m, height_min_m: world z."""
     p, t = record.p, record.t_s
-    above, tilt = ground_relative(p, record.rpy, record.slope_rad)
-    fell = bool(np.any(above < FALL_HEIGHT_FRACTION * nominal_height_m)
-                or np.any(tilt > FALL_TILT_DEG))
+    above, tilt = ground_relative(p, body_z_of(record.rpy), record.slope_rad)
+    fell = bool(fallen(above, tilt, nominal_height_m).any())
     ok = ~np.isnan(record.est_p[:, 0])
     distance = float(np.linalg.norm(p[-1, :2] - p[0, :2]))
     yaw = np.unwrap(record.rpy[:, 2])
@@ -333,7 +322,7 @@ def summary(record: Record, nominal_height_m: float, vx: Optional[float] = None)
         'max_roll_pitch_deg': float(np.degrees(np.abs(record.rpy[:, :2]).max())),
         'height_above_ground_min_m': float(above.min()),
         'max_tilt_to_ground_deg': float(tilt.max()),
-        'fell': fell,
+        'fell': fell, 'nominal_height_m': float(nominal_height_m),
         'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
         'rejected': sum(v.get('rejected', 0) for v in c.values()),
         'qp_failures': c.get('mpc_node', {}).get('qp_failures', 0),

@@ -6,11 +6,10 @@ import numpy as np
 
 from srbmpc_ros.core.gait import load_gait
 from srbmpc_ros.core.robot import load_robot
-from srbmpc_ros.tools.stack_demo import Scenario, summary
+from srbmpc_ros.tools.run_data import fallen, ground_relative
+from srbmpc_ros.tools.stack_demo import Scenario, body_z_of, summary
 
 NOMINAL_HEIGHT_M = load_robot('panther').nominal_height_m
-MIN_HEIGHT_FRACTION = 0.5
-MAX_TILT_DEG = 45.0
 SPEED_TOLERANCE = 0.10
 RAMP_MPS2 = 1.0
 RAMP_STEP_S = 0.1
@@ -31,13 +30,13 @@ def judge(record) -> dict:
     """No-fall figures over every ground-truth sample, the mean speed of the last 2 s and
     the counters the tests check."""
     t, p = record.t_s, record.p
-    roll, pitch = record.rpy[:, 0], record.rpy[:, 1]
-    tilt = np.degrees(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0)))
+    height, tilt = ground_relative(p, body_z_of(record.rpy), record.slope_rad)
     last = t >= t[-1] - 2.0
     c = record.counters
     return {
         'sim_s': float(t[-1]), 'wall_s': round(record.wall_s, 1),
-        'min_height_m': float(p[:, 2].min()), 'max_tilt_deg': float(tilt.max()),
+        'min_height_m': float(height.min()), 'max_tilt_deg': float(tilt.max()),
+        'fell': bool(fallen(height, tilt, NOMINAL_HEIGHT_M).any()),
         'mean_vx_last_2s_mps': float((p[last][-1, 0] - p[last][0, 0])
                                      / (t[last][-1] - t[last][0])),
         'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
@@ -50,8 +49,20 @@ def judge(record) -> dict:
 
 
 def assert_no_fall(s: dict) -> None:
-    assert s['min_height_m'] > MIN_HEIGHT_FRACTION * NOMINAL_HEIGHT_M, s
-    assert s['max_tilt_deg'] < MAX_TILT_DEG, s
+    assert not s['fell'], s
+
+
+#: a trot walks upright: tilt from the ground's normal and height above the ground under
+#: the body within these at every sample (stricter than a fall, run_data.fallen)
+UPRIGHT_TILT_DEG = 20.0
+UPRIGHT_HEIGHT_FRACTION = 0.6
+
+
+def assert_upright(s: dict) -> None:
+    """On stack_demo.summary's figures: no fall, and upright (UPRIGHT_*) throughout."""
+    assert not s['fell'], s
+    assert s['max_tilt_to_ground_deg'] < UPRIGHT_TILT_DEG, s
+    assert s['height_above_ground_min_m'] > UPRIGHT_HEIGHT_FRACTION * s['nominal_height_m'], s
 
 
 def assert_clean(s: dict) -> None:

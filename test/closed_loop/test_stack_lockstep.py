@@ -18,6 +18,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
 
+from gait_runs import assert_upright  # noqa: E402
+
 SPEED_TOLERANCE = 0.10
 YAW_RATE_TOLERANCE = 0.15
 ESTIMATOR_DRIFT_FRACTION = 0.05
@@ -28,7 +30,7 @@ def _clean(s):
     assert s['timeouts'] == 0, s
     assert s['qp_failures'] == 0, s
     assert s['rejected'] == 0, s
-    assert not s['fell'], s
+    assert_upright(s)
 
 
 def _trot(robot='panther', duration_s=20.0, vx=0.3, yaw_rate=0.0):

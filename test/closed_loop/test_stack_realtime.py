@@ -24,7 +24,7 @@ from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
 
 from gait_runs import (assert_clean, assert_no_fall, assert_transitions_followed,  # noqa: E402
-                       judge, ramp, transitions_scenario)
+                       assert_upright, judge, ramp, transitions_scenario)
 
 SPEED_TOLERANCE = 0.10
 ESTIMATOR_DRIFT_FRACTION = 0.05
@@ -47,7 +47,7 @@ def test_realtime_trot_short_run_walks_on_ground_truth():
     """2 s of realtime trot from the standing start at a factor low enough for a loaded
     machine: no fall, forward at the commanded speed, estimates that track the truth."""
     record, s = _realtime_trot(2.0, FACTOR)
-    assert not s['fell'], s
+    assert_upright(s)
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
     assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
     sim = record.counters['sim_node']
@@ -58,7 +58,7 @@ def test_realtime_trot_short_run_walks_on_ground_truth():
 @pytest.mark.slow
 def test_realtime_trot_20s_meets_the_lockstep_thresholds():
     record, s = _realtime_trot(20.0, FACTOR_SLOW)
-    assert not s['fell'], s
+    assert_upright(s)
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
     assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
     assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
@@ -73,7 +73,7 @@ def test_realtime_trot_20s_as_separate_processes():
     s = summary(record, load_robot('panther').nominal_height_m)
     print({**s, 'factor': FACTOR_SLOW})
     assert len(record.counters) == 5, record.counters
-    assert not s['fell'], s
+    assert_upright(s)
     assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
     assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
     assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s

@@ -20,11 +20,10 @@ pytest.importorskip('pybullet')
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 from rclpy.parameter import Parameter  # noqa: E402
-from scipy.spatial.transform import Rotation  # noqa: E402
 
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
-from srbmpc_ros.tools.run_metrics import FALL_HEIGHT_FRACTION, FALL_TILT_DEG  # noqa: E402
-from srbmpc_ros.tools.stack_demo import Scenario, run_stack  # noqa: E402
+from srbmpc_ros.tools.run_data import fallen, ground_relative  # noqa: E402
+from srbmpc_ros.tools.stack_demo import Scenario, body_z_of, run_stack  # noqa: E402
 
 ROBOT = load_robot('panther')
 NOMINAL_M = ROBOT.nominal_height_m
@@ -61,10 +60,8 @@ def _metrics(record, slope_deg):
     """Outcomes on the ground truth against sim_node's plane z = tan(slope) x."""
     slope = np.deg2rad(slope_deg)
     t, p = record.t_s, record.p
-    normal = np.array([-np.sin(slope), 0.0, np.cos(slope)])
-    height = p[:, 2] - np.tan(slope) * p[:, 0]
-    body_z = Rotation.from_euler('ZYX', record.rpy[:, ::-1]).as_matrix()[:, :, 2]
-    tilt = np.degrees(np.arccos(np.clip(body_z @ normal, -1.0, 1.0)))
+    body_z = body_z_of(record.rpy)
+    height, tilt = ground_relative(p, body_z, slope)
     world_tilt = np.degrees(np.arccos(np.clip(body_z[:, 2], -1.0, 1.0)))
     last = t >= t[-1] - 2.0
     c = record.counters
@@ -77,8 +74,7 @@ def _metrics(record, slope_deg):
         'mean_tilt_to_normal_last_2s_deg': float(tilt[last].mean()),
         'max_world_tilt_deg': float(world_tilt.max()),
         'climbed_m': float(np.tan(slope) * (p[-1, 0] - p[0, 0])),
-        'fell': bool(height.min() < FALL_HEIGHT_FRACTION * NOMINAL_M
-                     or tilt.max() > FALL_TILT_DEG),
+        'fell': bool(fallen(height, tilt, NOMINAL_M).any()),
         'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
         'rejected': sum(v.get('rejected', 0) for v in c.values()),
         'qp_failures': c.get('mpc_node', {}).get('qp_failures', 0),

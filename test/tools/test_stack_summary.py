@@ -1,5 +1,6 @@
-"""tools/stack_demo.summary's fall flag: height above the ground under the body and tilt from
-the ground's normal, on the sim's slope (Record.slope_rad), not world z and world tilt."""
+"""The fall (tools/run_data.fallen, through stack_demo.summary): height above the ground under
+the body and tilt from the ground's normal, on the sim's slope (Record.slope_rad), not world
+z and world tilt."""
 import numpy as np
 import pytest
 
@@ -7,8 +8,9 @@ pytest.importorskip('rclpy')
 
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from srbmpc_ros.tools.stack_demo import (FALL_HEIGHT_FRACTION, FALL_TILT_DEG,  # noqa: E402
-                                         Record, ground_relative, rpy_of, summary)
+from srbmpc_ros.tools.run_data import (FALL_HEIGHT_FRACTION, FALL_TILT_DEG,  # noqa: E402
+                                      ground_relative)
+from srbmpc_ros.tools.stack_demo import Record, body_z_of, rpy_of, summary  # noqa: E402
 
 NOMINAL_M = 0.2
 
@@ -33,17 +35,21 @@ def test_walking_down_a_slope_is_no_fall_but_a_collapse_or_a_tip_over_on_it_is()
     assert not s['fell'], s
     assert s['height_above_ground_min_m'] == pytest.approx(NOMINAL_M)
     assert s['max_tilt_to_ground_deg'] == pytest.approx(0.0, abs=1e-6)
-    # along a 22 deg slope the body is 22 deg off the world vertical (the old 20 deg flag)
-    steep = summary(_walk(np.radians(22.0), yaw_rad=0.7), NOMINAL_M)
+    # along a 48 deg slope the body is 48 deg off the world vertical
+    steep = summary(_walk(np.radians(48.0), yaw_rad=0.7), NOMINAL_M)
     assert not steep['fell'] and steep['max_roll_pitch_deg'] > FALL_TILT_DEG, steep
-    collapsed = summary(_walk(np.radians(-10.0), above_m=0.5 * NOMINAL_M), NOMINAL_M)
+    collapsed = summary(_walk(np.radians(-10.0), above_m=0.45 * NOMINAL_M), NOMINAL_M)
     assert collapsed['fell'] and collapsed['height_above_ground_min_m'] == \
-        pytest.approx(0.5 * NOMINAL_M)
-    tipped = summary(_walk(np.radians(-10.0), extra_pitch_rad=np.radians(25.0)), NOMINAL_M)
-    assert tipped['fell'] and tipped['max_tilt_to_ground_deg'] == pytest.approx(25.0)
+        pytest.approx(0.45 * NOMINAL_M)
+    low = summary(_walk(np.radians(-10.0), above_m=0.55 * NOMINAL_M), NOMINAL_M)
+    assert not low['fell'], low
+    tipped = summary(_walk(np.radians(-10.0), extra_pitch_rad=np.radians(50.0)), NOMINAL_M)
+    assert tipped['fell'] and tipped['max_tilt_to_ground_deg'] == pytest.approx(50.0)
+    leaning = summary(_walk(np.radians(-10.0), extra_pitch_rad=np.radians(40.0)), NOMINAL_M)
+    assert not leaning['fell'], leaning
     # on flat ground the ground's normal is the world vertical
-    flat = summary(_walk(0.0, extra_pitch_rad=np.radians(25.0)), NOMINAL_M)
-    assert flat['fell'] and flat['max_tilt_to_ground_deg'] == pytest.approx(25.0)
+    flat = summary(_walk(0.0, extra_pitch_rad=np.radians(50.0)), NOMINAL_M)
+    assert flat['fell'] and flat['max_tilt_to_ground_deg'] == pytest.approx(50.0)
 
 
 def test_the_tilt_from_the_normal_is_the_angle_of_the_body_z_axis():
@@ -53,7 +59,7 @@ def test_the_tilt_from_the_normal_is_the_angle_of_the_body_z_axis():
         slope = rng.uniform(-0.4, 0.4)
         R = Rotation.from_rotvec(rng.normal(0.0, 0.5, 3)).as_matrix()
         p = rng.normal(0.0, 1.0, (1, 3))
-        height, tilt = ground_relative(p, rpy_of(R)[None], slope)
+        height, tilt = ground_relative(p, body_z_of(rpy_of(R)[None]), slope)
         normal = np.array([-np.sin(slope), 0.0, np.cos(slope)])
         assert tilt[0] == pytest.approx(np.degrees(np.arccos(R[:, 2] @ normal)), abs=1e-9)
         assert height[0] == pytest.approx(p[0, 2] - np.tan(slope) * p[0, 0])
