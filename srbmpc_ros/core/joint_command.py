@@ -41,6 +41,27 @@ class JointCommand:
     kd: Optional[np.ndarray] = None
 
 
+def blend(a: JointCommand, b: JointCommand, alpha: float) -> JointCommand:
+    """The command whose torque is (1 - alpha) tau_a + alpha tau_b at every q, qd (alpha in
+    [0, 1]): the law is linear in q and qd, so efforts and gains mix linearly and each target
+    is the gain-weighted mean of the two (where the mixed gain is 0 the target does nothing
+    and is a's). Both commands need targets and gains (the leg controller's have them)."""
+    if any(x is None for c in (a, b) for x in (c.q_des_rad, c.qd_des_radps, c.kp, c.kd)):
+        raise ValueError('blend needs commands with targets and gains')
+    u = float(np.clip(alpha, 0.0, 1.0))
+
+    def mixed(gain_a, gain_b, target_a, target_b):
+        gain = (1.0 - u) * gain_a + u * gain_b
+        weighted = (1.0 - u) * gain_a * target_a + u * gain_b * target_b
+        target = np.divide(weighted, gain, out=np.array(target_a, dtype=float),
+                           where=gain > 0.0)
+        return gain, target
+
+    kp, q_des = mixed(a.kp, b.kp, a.q_des_rad, b.q_des_rad)
+    kd, qd_des = mixed(a.kd, b.kd, a.qd_des_radps, b.qd_des_radps)
+    return JointCommand((1.0 - u) * a.effort_nm + u * b.effort_nm, q_des, qd_des, kp, kd)
+
+
 @dataclass(frozen=True)
 class CommandLayout:
     """Where a command message's entries go: index (n,) of each joint of joint_order in the

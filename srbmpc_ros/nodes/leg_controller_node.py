@@ -9,7 +9,7 @@ Realtime: the newest inputs, judged on their stamps against the joint state's. M
 stale upstream (GRFs, estimate or plan older than their timeouts) -> the safe behaviour:
 joint damping (default; on a robot the drives then need an explicit enable) or, in the
 simulation's wiring, a joint-space hold of the standing angles, so that the stack resumes
-when the inputs come back.
+when the inputs come back; it resumes blending from the safe output over resume_ramp_s.
 A plan named `flip` (core.flip_maneuver): stance legs as above (their clamped feed-forward
 counted: flip_saturated_joint_samples of flip_stance_joint_samples), legs in flight joint PD
 targets (tucked, then extended to the landing angles before touchdown), the landing stance
@@ -26,6 +26,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ..core.flip_maneuver import FLIP_GAIT, FlipClock, FlipManeuver
 from ..core.flip_reference import FlipReference
 from ..core.gait import load_gait
+from ..core.joint_command import blend
 from ..core.leg_controller import LegController, LegControllerGains, LegInputs
 from ..core.leg_kinematics import (LegKinematics, joint_names, joint_table,
                                    nominal_joint_angles)
@@ -75,6 +76,9 @@ class LegControllerNode(StackNode):
         self.grfs = PeriodicInput()
         self._gaits = {}
         self._last = None               # (stamp, command bytes)
+        self._was_ok = False            # commanded from fresh inputs at least once
+        self._resuming = False          # a safe period after that: blend back in
+        self._resume_t0 = None          # stamp of the first fresh command after it
         self.counters.update(commands=0, damping=0, holding=0, nonfinite_legs=0)
         self.q_stand = nominal_joint_angles(self.robot)
         self.pub = self.advertise(JointState, 'joint_commands')
@@ -204,10 +208,10 @@ class LegControllerNode(StackNode):
             self.count('damping' if p['safe_behavior'] == 'damp' else 'holding')
             self.warn_throttled('safe', f'estimate, plan or GRFs missing or stale: '
                                 f'{p["safe_behavior"]}')
-            command = self.controller.damping(joints.q_rad, p['damping_kd']) \
-                if p['safe_behavior'] == 'damp' else \
-                self.controller.hold(self.q_stand, p['hold_kp'], p['damping_kd'])
+            command = self._safe_output(joints.q_rad)
             self.controller.reset(t / cv.NS_PER_S)
+            self._resume_t0 = None
+            self._resuming = self._resuming or self._was_ok
         else:
             contact = plan.at(t)
             k = min((t - grf.t_ns) // grf.step_ns, grf.forces_world.shape[0] - 1)
@@ -225,11 +229,34 @@ class LegControllerNode(StackNode):
                 self.count('nonfinite_legs', int(out.nonfinite.sum()))
                 self.warn_throttled('nonfinite', f'non-finite leg command on legs '
                                     f'{np.flatnonzero(out.nonfinite).tolist()}: damped')
+            if self._resuming:
+                command = self._resume(t, joints.q_rad, command)
+            self._was_ok = True
         data = self.codec.command_bytes(t, command)
         self._last = (t, data)
         self.count('commands')
         self.pub.publish(data)
 
+
+    def _safe_output(self, q_rad):
+        p = self.params
+        if p['safe_behavior'] == 'damp':
+            return self.controller.damping(q_rad, p['damping_kd'])
+        return self.controller.hold(self.q_stand, p['hold_kp'], p['damping_kd'])
+
+    def _resume(self, t: int, q_rad, command):
+        """The first resume_ramp_s after a safe period that followed normal operation: the
+        torque blends from the safe output's to the controller's (core.joint_command.blend),
+        so the stance forces do not come back as a step (in the realtime HIL a loaded run's
+        resume drove a knee past the drives' 25 rad/s limit)."""
+        if self._resume_t0 is None:
+            self._resume_t0 = t
+        ramp_ns = cv.seconds_to_ns(self.params['resume_ramp_s'])
+        if ramp_ns <= 0 or t - self._resume_t0 >= ramp_ns:
+            self._resuming = False
+            return command
+        self.count('resume_ramp_samples')
+        return blend(self._safe_output(q_rad), command, (t - self._resume_t0) / ramp_ns)
 
     def _flip_command(self, t: int, stance, out, q_rad, estimate):
         """The flip's legs on top of the leg controller's command (core.flip_maneuver)."""

@@ -266,6 +266,9 @@ LEG_CONTROLLER = (
           (0.0, 20.0), read_only=False),
     Param('hold_kp', DOUBLE, 20.0, 'hold: joint stiffness (N m/rad) towards the standing '
           'angles', (0.0, 200.0), read_only=False),
+    Param('resume_ramp_s', DOUBLE, 0.05, 'after a safe period, the legs blend from the safe '
+          "output to the controller's over this long (s of the joint state stamps; 0: at "
+          'once): the stance forces come back without a jerk', (0.0, 1.0), read_only=False),
     Param('swing_height_m', DOUBLE, 0.0, 'swing apex above the higher end point (m); 0: the '
           "gait preset's", (0.0, 0.3), read_only=False),
     # None: the robot description's leg_controller section gives the value at start-up

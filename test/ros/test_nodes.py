@@ -299,3 +299,50 @@ def test_realtime_mpc_ticks_on_its_step_grid_despite_jittered_estimate_stamps(ha
     assert len(ticks) == n_steps, ticks
     assert np.all(np.abs(ticks - grid) <= 1_000_000), ticks - grid
     np.testing.assert_array_equal(grid, np.arange(n_steps) * step_ns)
+
+
+def test_after_a_safe_period_the_legs_blend_back_to_the_controller(harness):
+    """Realtime leg controller: fresh inputs (stance forces), then a joint state whose
+    estimate is stale (damping), then fresh inputs again: over resume_ramp_s (0.05 s) the
+    torque goes from the damping output's to the controller's (0, then 0.2 of it 10 ms
+    later, all of it after 50 ms), not in one step."""
+    from rclpy.serialization import serialize_message
+    from srbmpc_ros.core.joint_command import command_torque
+    legs = harness.add(LegControllerNode(context=harness.context, parameter_overrides=REALTIME))
+    harness.record(JointState, 'joint_commands')
+    assert harness.wait_matched()
+    q = nominal_joint_angles(ROBOT)
+    feet = legs.kinematics.foot_positions(q) + [0.0, 0.0, 0.2]
+    weight = np.zeros((5, 4, 3))
+    weight[:, :, 2] = ROBOT.weight_n / 4.0
+
+    def inputs(t_ns, plan=True):
+        if plan:
+            legs.on_plan(serialize_message(cv.contact_plan_msg(
+                sample_gait(load_gait('stand'), t_ns, 10_000_000, 20))))
+            legs.on_footholds(serialize_message(cv.footholds_msg(t_ns, feet)))
+        legs.on_grf(serialize_message(cv.grf_msg(cv.GrfPlan(t_ns, 20_000_000, weight))))
+        legs.on_estimate(serialize_message(_odometry(t_ns)))
+
+    def torque_at(t_ns):
+        count = len(harness.received['joint_commands'])
+        legs.on_joints(serialize_message(_joints(t_ns)))
+        assert harness.spin_until(lambda: len(harness.received['joint_commands']) > count)
+        stamp, command = cv.joint_command_from_msg(harness.received['joint_commands'][-1],
+                                                   NAMES)
+        assert stamp == t_ns
+        return command_torque(command, q, np.zeros(12), np.zeros(12), np.zeros(12),
+                              np.full(12, 99.0))
+
+    inputs(0)
+    full = torque_at(0)                          # standing: -J^T R^T f on every leg
+    assert np.abs(full).max() > 1.0
+    np.testing.assert_allclose(torque_at(200_000_000), 0.0)    # stale estimate: damping
+    assert legs.counters['damping'] == 1
+    inputs(400_000_000)
+    np.testing.assert_allclose(torque_at(400_000_000), 0.0, atol=1e-9)   # the ramp starts
+    inputs(410_000_000, plan=False)
+    np.testing.assert_allclose(torque_at(410_000_000), 0.2 * full, rtol=1e-6, atol=1e-9)
+    inputs(450_000_000, plan=False)
+    np.testing.assert_allclose(torque_at(450_000_000), full, rtol=1e-6)
+    assert legs.counters['resume_ramp_samples'] == 2

@@ -179,3 +179,32 @@ def test_stance_damping_follows_the_gait_speed_and_damps_the_body_rocking():
     np.testing.assert_allclose(target(0.002, [0.3, 0.3, 0.0])[:, 1], -0.3, atol=NO_SLIP_TOL_MPS)
     with pytest.raises(ConfigError, match='stance_damping_filter_s'):
         replace(GAINS, stance_damping_filter_s=-0.1)
+
+
+def test_blend_mixes_the_torque_of_two_commands_at_every_state():
+    """core.joint_command.blend: tau(blend(a, b, u)) = (1 - u) tau(a) + u tau(b) for any q,
+    qd (the law is linear in both), including joints where one command has no gain."""
+    from srbmpc_ros.core.joint_command import JointCommand, blend, command_torque
+    rng = np.random.default_rng(4)
+    n = 12
+
+    def random_command():
+        kp = rng.uniform(0.0, 30.0, n) * (rng.uniform(size=n) > 0.3)
+        return JointCommand(rng.normal(0.0, 5.0, n), rng.normal(0.0, 1.0, n),
+                            rng.normal(0.0, 3.0, n), kp, rng.uniform(0.0, 2.0, n))
+
+    no_limit = np.full(n, 1e9)
+    for _ in range(20):
+        a, b, u = random_command(), random_command(), rng.uniform()
+        mixed = blend(a, b, u)
+        for _ in range(5):
+            q, qd = rng.normal(0.0, 1.0, n), rng.normal(0.0, 5.0, n)
+            expected = (1.0 - u) * command_torque(a, q, qd, 0, 0, no_limit) + \
+                u * command_torque(b, q, qd, 0, 0, no_limit)
+            np.testing.assert_allclose(command_torque(mixed, q, qd, 0, 0, no_limit), expected,
+                                       rtol=1e-9, atol=1e-9)
+    a, b = random_command(), random_command()
+    for u, same in ((0.0, a), (1.0, b)):
+        q, qd = rng.normal(0.0, 1.0, n), rng.normal(0.0, 5.0, n)
+        np.testing.assert_allclose(command_torque(blend(a, b, u), q, qd, 0, 0, no_limit),
+                                   command_torque(same, q, qd, 0, 0, no_limit), atol=1e-9)
