@@ -37,7 +37,7 @@ Carriers (the contract; docs/ros_stack.md has the full table):
   (time_from_start 0): the ground's force on each foot, world frame, N (zero: no contact).
 """
 from dataclasses import dataclass
-from typing import Sequence, Tuple
+from typing import Callable, Sequence, Tuple
 
 import math
 import struct
@@ -131,6 +131,52 @@ def _unit_quaternion(quat: np.ndarray, label: str) -> np.ndarray:
     return quat / norm
 
 
+# ---- decoding a message once per process ---------------------------------------------------
+class _Recent:
+    """The newest decodes of one decoder, keyed by the serialized message. In one process
+    every subscriber of a topic gets its own copy of the same bytes (the joint states reach
+    four nodes, the estimate four, the contact plan three), so all but the first decode of a
+    message is a dict lookup. The callers share the decoded value: its arrays are made
+    read-only, so a caller that wrote into one would fail loudly instead of changing what
+    another node sees. Errors are not kept (a bad message raises for every caller)."""
+
+    def __init__(self, size: int = 8) -> None:
+        self.size = size
+        self._values = {}
+
+    def get(self, key, decode: Callable, data):
+        value = self._values.get(key)
+        if value is None:
+            value = _read_only(decode(data))
+            self._values[key] = value
+            if len(self._values) > self.size:
+                del self._values[next(iter(self._values))]
+        return value
+
+
+def _read_only(value):
+    """value with every numpy array in it (a dataclass's fields, a tuple's items) made
+    read-only."""
+    items = value if isinstance(value, tuple) else vars(value).values()
+    for item in items:
+        if isinstance(item, np.ndarray):
+            item.flags.writeable = False
+        elif hasattr(item, '__dataclass_fields__'):
+            _read_only(item)
+    return value
+
+
+def decoded_once(decode: Callable) -> Callable:
+    """A decoder of bytes that decodes each distinct message once per process (_Recent)."""
+    recent = _Recent()
+
+    def decoder(data):
+        return recent.get(data if type(data) is bytes else bytes(data), decode, data)
+    decoder.__doc__, decoder.__name__ = decode.__doc__, decode.__name__
+    decoder.uncached = decode
+    return decoder
+
+
 # ---- joint states and commands ------------------------------------------------------------
 @dataclass(frozen=True)
 class JointStateArrays:
@@ -205,6 +251,7 @@ class JointCodec:
 
     def __init__(self, joint_order: Sequence[str]) -> None:
         self.joint_order = list(joint_order)
+        self._order_key = tuple(self.joint_order)
         self.n = len(self.joint_order)
         self._names = cdr.NameTable(self.joint_order)
         self._gain_names = cdr.NameTable(
@@ -239,6 +286,17 @@ class JointCodec:
         return template.encode(t_ns, values.reshape(3, self.n))
 
     def command_bytes(self, t_ns: int, command: JointCommand) -> bytes:
+        n = self.n
+        if (command.kp is not None and command.q_des_rad is not None
+                and command.qd_des_radps is not None):
+            # the leg controller's command (targets and gains): one concatenation in the
+            # wire order, the same values as command_message_fields gives
+            values = np.concatenate([command.q_des_rad, command.kp, command.qd_des_radps,
+                                     command.kd, command.effort_nm, np.zeros(n)])
+            if values.shape == (6 * n,):
+                if not math.isfinite(values.sum()):
+                    raise MessageError('refusing to publish non-finite joint command')
+                return self._template(0, 'gains').encode(t_ns, values.reshape(3, 2 * n))
         _, position, velocity, effort = command_message_fields(self.joint_order, command)
         values = np.array(position + velocity + effort)
         if not math.isfinite(values.sum()):
@@ -261,7 +319,13 @@ class JointCodec:
 
     # -- reading
     def state_from_bytes(self, data: bytes) -> JointStateArrays:
-        """Reorder into the joint order; position and velocity required, effort optional."""
+        """Reorder into the joint order; position and velocity required, effort optional.
+        Decoded once per process for every codec of this joint order (_Recent: the arrays
+        are read-only)."""
+        key = (self._order_key, data if type(data) is bytes else bytes(data))
+        return _RECENT_STATES.get(key, self._decode_state, data)
+
+    def _decode_state(self, data: bytes) -> JointStateArrays:
         if len(data) >= 16 and bytes(data[:2]) == cdr.HEADER[:2]:
             template = self._template(cdr.string_length_at(data, 12), 'state')
             fields = template.decode(data)
@@ -272,6 +336,20 @@ class JointCodec:
                 q, qd, tau = np.array(values).reshape(3, self.n)
                 return JointStateArrays(cdr.unpack_time(data, 4), q, qd, tau)
         return self._state_from_reader(data)
+
+    def _gains_command(self, fields):
+        """The command of a message in this stack's gains layout (joints in order, then
+        their gain entries) when every check of CommandLayout.command passes, else None
+        (the general path then raises the error that names the problem)."""
+        n = self.n
+        position, velocity, effort = fields
+        if not _all_finite(position) or not _all_finite(velocity) or \
+                not _all_finite(effort) or min(position[n:]) < 0.0 or \
+                min(velocity[n:]) < 0.0 or any(effort[n:]):
+            return None
+        return JointCommand(np.array(effort[:n]), np.array(position[:n]),
+                            np.array(velocity[:n]), np.array(position[n:]),
+                            np.array(velocity[n:]))
 
     def _state_from_reader(self, data: bytes) -> JointStateArrays:
         """The general case: any name order, empty efforts."""
@@ -306,6 +384,11 @@ class JointCodec:
         """(t_ns, JointCommand) in the joint order (core.joint_command's validation)."""
         if len(data) >= 16 and bytes(data[:2]) == cdr.HEADER[:2]:
             frame_len = cdr.string_length_at(data, 12)
+            fields = self._template(frame_len, 'gains').decode(data)
+            if fields is not None:
+                command = self._gains_command(fields)
+                if command is not None:
+                    return cdr.unpack_time(data, 4), command
             for kind, layout in (('gains', self._gain_layout), ('both', self._plain_layout),
                                  ('effort', self._plain_layout)):
                 fields = self._template(frame_len, kind).decode(data)
@@ -340,6 +423,7 @@ def _with_frame(template: _ArrayTemplate, t_ns: int, arrays, frame_id: str) -> b
 
 
 _EMPTY = np.zeros(0)
+_RECENT_STATES = _Recent()
 
 
 _CODECS = {}
@@ -491,17 +575,19 @@ def odometry_bytes(t_ns: int, p_world, quat_xyzw, v_world, w_body, position_std_
     return _ODOMETRY.encode(t_ns, (frame_id, child_frame_id), values)
 
 
+@decoded_once
 def odometry_from_bytes(data: bytes) -> BodyState:
     t_ns, values = _ODOMETRY.decode(data)
     if not _all_finite(values):
         raise MessageError(f'odometry is not finite: {list(values[0:7])}, '
                            f'{list(values[43:49])}')
-    values = np.array(values)
-    quat = _unit_quaternion(values[3:7], 'odometry orientation')
+    # small arrays from the tuple (numpy on the whole 85-value block costs more)
+    quat = _unit_quaternion(np.array(values[3:7]), 'odometry orientation')
     R = so3.matrix_from_quat(quat)
-    return BodyState(t_ns, values[0:3], quat, R, R @ values[43:46], values[46:49],
-                     np.sqrt(np.abs(values[[7, 14, 21]])),
-                     np.sqrt(np.abs(values[[49, 56, 63]])))
+    return BodyState(t_ns, np.array(values[0:3]), quat, R, R @ np.array(values[43:46]),
+                     np.array(values[46:49]),
+                     np.sqrt(np.abs(np.array(values[7:22:7]))),
+                     np.sqrt(np.abs(np.array(values[49:64:7]))))
 
 
 def odometry_msg(*args, **kwargs) -> Odometry:
@@ -534,6 +620,7 @@ def contact_plan_bytes(plan: ContactPlan) -> bytes:
     return bytes(w)
 
 
+@decoded_once
 def contact_plan_from_bytes(data: bytes) -> ContactPlan:
     r = cdr.Reader(data)
     t_ns, gait = cdr.read_header(r)
@@ -590,6 +677,7 @@ def footholds_bytes(t_ns: int, footholds_world, frame_id: str = ODOM_FRAME) -> b
     return bytes(w)
 
 
+@decoded_once
 def footholds_from_bytes(data: bytes):
     """(t_ns, (4, 3) world points)."""
     r = cdr.Reader(data)
@@ -670,6 +758,7 @@ def grf_bytes(plan: GrfPlan, frame_id: str = ODOM_FRAME) -> bytes:
     return _force_points_bytes(plan.t_ns, forces, plan.step_ns, frame_id)
 
 
+@decoded_once
 def grf_from_bytes(data: bytes) -> GrfPlan:
     t_ns, forces, times = _force_points_from_bytes(data, 'GRF message')
     if forces.shape[0] < 2:
