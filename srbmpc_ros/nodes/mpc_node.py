@@ -293,8 +293,10 @@ class MpcNode(StackNode):
         self._last = (t_ns, data)
         self._next_tick = t_ns + step_ns
         self.pub.publish(data)
-        self._publish_status(t_ns, plan, out)
-        if out is not None:
+        # status and reference are for people and recorders: built only when subscribed
+        if self.pub_status.get_subscription_count():
+            self._publish_status(t_ns, plan, out)
+        if out is not None and self.pub_reference.get_subscription_count():
             self._publish_reference(t_ns, out.reference)
 
     def _solve(self, t_ns: int, estimate, joints, plan):
