@@ -158,7 +158,7 @@ def psi(R_d: np.ndarray, R: np.ndarray, G_p: np.ndarray) -> float:
 def matrix_from_quat(q_xyzw) -> np.ndarray:
     """Rotation matrix of a unit quaternion (x, y, z, w), as geometry_msgs and PyBullet order
     it. Plain arithmetic (scipy's Rotation costs ~0.1 ms for one quaternion)."""
-    x, y, z, w = (float(v) for v in q_xyzw)
+    x, y, z, w = q_xyzw.tolist() if isinstance(q_xyzw, np.ndarray) else map(float, q_xyzw)
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
     return np.array([[1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)],

@@ -21,6 +21,8 @@ whose velocity measurement fails a chi-square gate against the prediction (a pla
 foot that is still moving: late touch-down, early lift-off, slip).
 """
 from dataclasses import dataclass
+from functools import cached_property
+import math
 from typing import Optional
 
 import numpy as np
@@ -59,11 +61,15 @@ _DIAG3 = np.arange(3)
 
 
 def _contact_trust(contact) -> np.ndarray:
-    trust = np.clip(np.asarray(contact, dtype=float), 0.0, 1.0)
-    if trust.shape != (NUM_LEGS,) or not np.isfinite(trust).all():
-        raise MessageError(f'state estimator: contact must be finite with shape ({NUM_LEGS},),'
-                           f' got {np.asarray(contact).tolist()}')
-    return trust
+    """(4,) contact clipped to [0, 1] (NaN stays NaN and raises: as np.clip, in plain
+    floats, which for 4 values costs a fifth of numpy's)."""
+    values = np.asarray(contact, dtype=float)
+    if values.shape == (NUM_LEGS,):
+        trust = [0.0 if c < 0.0 else 1.0 if c > 1.0 else c for c in values.tolist()]
+        if all(map(math.isfinite, trust)):
+            return np.array(trust)
+    raise MessageError(f'state estimator: contact must be finite with shape ({NUM_LEGS},),'
+                       f' got {np.asarray(contact).tolist()}')
 
 
 def stance_trust(stance_phase: float, window: float = 0.2) -> float:
@@ -90,9 +96,10 @@ class ImuReading:
     w_body_radps: np.ndarray
     specific_force_body_mps2: np.ndarray
 
-    @property
+    @cached_property
     def R_world_body(self) -> np.ndarray:
-        """The orientation as a rotation matrix (body vectors -> world)."""
+        """The orientation as a rotation matrix (body vectors -> world; computed once per
+        reading: the fusion asks for it up to three times)."""
         quat = np.asarray(self.quat_xyzw, dtype=float)
         return so3.matrix_from_quat(quat / np.linalg.norm(quat))
 
