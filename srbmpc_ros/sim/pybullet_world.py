@@ -157,6 +157,8 @@ class PyBulletWorld:
         self.joints = joint_table(self.robot)
         self.foot_radius_m = float(self.robot.description.get('foot_radius_m', 0.0))
         self.imu_noise = imu_noise
+        self._imu_constants = None         # (noise, its arrays, gravity) for imu()
+        self._masses = None                # _link_masses()
         self._seed = int(seed)
         self._com_offset_link = np.asarray(self.robot.description.get('com_offset_m',
                                                                       [0.0, 0.0, 0.0]), float)
@@ -464,36 +466,46 @@ class PyBulletWorld:
         +g up at rest). The acceleration is the finite difference of the last step."""
         R, w_world = self._R, self._w_world
         noise = self.imu_noise
-        rotation_error = np.asarray(noise.orientation_bias_rad) + self._imu_draw[0]
+        if self._imu_constants is None or self._imu_constants[0] is not noise:
+            self._imu_constants = (noise, np.asarray(noise.orientation_bias_rad),
+                                   np.asarray(noise.gyro_bias_radps),
+                                   np.asarray(noise.accel_bias_mps2),
+                                   np.array([0.0, 0.0, -self.robot.gravity_mps2]))
+        _, orientation_bias, gyro_bias, accel_bias, gravity_world = self._imu_constants
+        rotation_error = orientation_bias + self._imu_draw[0]
         R_measured = R @ so3.exp(rotation_error)
-        gravity_world = np.array([0.0, 0.0, -self.robot.gravity_mps2])
         specific_force = R.T @ (self._accel_world - gravity_world)
         return ImuReading(
             t_s=self._t_s, quat_xyzw=_quat(R_measured),
-            w_body_radps=R.T @ w_world + np.asarray(noise.gyro_bias_radps) + self._imu_draw[1],
-            specific_force_body_mps2=specific_force + np.asarray(noise.accel_bias_mps2)
-            + self._imu_draw[2])
+            w_body_radps=R.T @ w_world + gyro_bias + self._imu_draw[1],
+            specific_force_body_mps2=specific_force + accel_bias + self._imu_draw[2])
 
     def ground_truth(self) -> GroundTruth:
         """Body pose and twist and the whole-robot CoM, from the simulator state."""
         p, quat, R = self._body_pose()
         v, w_world = self._body_twist()
-        masses, positions, velocities = [], [], []
-        dynamics = self._pb('getDynamicsInfo', self._body, -1)
+        masses = self._link_masses()
+        positions, velocities = [], []
         position, _ = self._pb('getBasePositionAndOrientation', self._body)
-        masses.append(dynamics[0])
         positions.append(position)
         velocities.append(self._pb('getBaseVelocity', self._body)[0])
-        for link in range(self._pb('getNumJoints', self._body)):
+        for link in range(len(masses) - 1):
             state = self._pb('getLinkState', self._body, link, computeLinkVelocity=1,
                              computeForwardKinematics=1)
-            masses.append(self._pb('getDynamicsInfo', self._body, link)[0])
             positions.append(state[0])
             velocities.append(state[6])
-        masses = np.asarray(masses)
         com = masses @ np.asarray(positions) / masses.sum()
         v_com = masses @ np.asarray(velocities) / masses.sum()
         return GroundTruth(self._t_s, p, quat, R, v, R.T @ w_world, com, v_com)
+
+    def _link_masses(self) -> np.ndarray:
+        """(1 + links,) masses (kg) of the base and every link as PyBullet loaded them (read
+        once: nothing here changes a mass after the build)."""
+        if self._masses is None:
+            self._masses = np.asarray(
+                [self._pb('getDynamicsInfo', self._body, link)[0]
+                 for link in [-1, *range(self._pb('getNumJoints', self._body))]])
+        return self._masses
 
     def foot_contacts(self) -> FootContacts:
         """Which feet touch the ground and the ground's force on each (world frame, N)."""
