@@ -56,7 +56,6 @@ def _measurement_rows() -> tuple:
 
 
 _H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
-_DIAGONAL = np.arange(STATE_DIM)
 _DIAG3 = np.arange(3)
 
 
@@ -327,9 +326,9 @@ class StateEstimator:
         P[_P, :] += dt * P[_V, :]
         P[:, _P] += dt * P[:, _V]
         noise = self._process_noise
-        noise[6:] = np.repeat(trust * s.process_foot_stance_density ** 2
-                              + (1.0 - trust) * s.process_foot_swing_density ** 2, 3)
-        P[_DIAGONAL, _DIAGONAL] += dt * noise
+        stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
+        noise[6:] = [c * stance + (1.0 - c) * swing for c in trust.tolist() for _ in range(3)]
+        P.flat[::STATE_DIM + 1] += dt * noise                  # the diagonal
 
     def _correct(self, R, w_body, feet_body, feet_velocity_body, trust) -> None:
         s = self.settings
