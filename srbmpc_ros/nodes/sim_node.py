@@ -254,8 +254,9 @@ class SimNode(StackNode):
         self.pub_truth.publish(cv.odometry_bytes(self.t_ns, truth.p_world, truth.quat_xyzw,
                                                  truth.v_world, truth.w_body,
                                                  R_world_body=truth.R_world_body))
-        self.pub_forces.publish(cv.foot_forces_bytes(self.t_ns,
-                                                     self.world.foot_contacts().force_world_n))
+        if self.pub_forces.get_subscription_count():     # evaluation only: when wanted
+            self.pub_forces.publish(cv.foot_forces_bytes(
+                self.t_ns, self.world.foot_contacts().force_world_n))
 
     # ---- realtime ------------------------------------------------------------------------
     def _make_streams(self):

@@ -4,8 +4,9 @@ a plain Python loop, no ROS (the floor of the node stack's cost).
 What runs, in the lock-step order of the node stack and at the rates the nodes declare as
 their defaults (nodes/parameters.py; nothing here repeats a rate): PyBullet stepped at
 physics_dt_s with the joint command law (PyBulletWorld.step), the IMU read at imu_rate_hz and
-the encoders at joint_state_rate_hz, the ground truth and foot forces read at
-ground_truth_rate_hz (the sim node publishes them), and per joint-state sample at t:
+the encoders at joint_state_rate_hz, the ground truth read at
+ground_truth_rate_hz (the sim node publishes it; its foot forces only when subscribed,
+which nothing is here), and per joint-state sample at t:
 core.sensor_fusion (estimator with the plan stamped before t) -> the gait scheduler's plan
 and footholds when due (core.gait_scheduler.GaitScheduler) -> core.locomotion.GaitMpc on
 that plan, its footholds and the ground plane under the stance feet when an MPC step is due
@@ -153,9 +154,8 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
                 step += 1
                 if step % imu_steps == 0 and step % js_steps:
                     fusion.add_imu(world.imu())
-                if step % truth_steps == 0:
-                    world.ground_truth()
-                    world.foot_contacts()
+                if step % truth_steps == 0:   # the sim node's foot contacts: only when
+                    world.ground_truth()      # subscribed, which nothing is in the benchmark
         wall = time.monotonic() - start
         cpu = time.process_time() - start_cpu
         truth = world.ground_truth()
