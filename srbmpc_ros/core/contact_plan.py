@@ -96,6 +96,17 @@ class ContactPlan:
         if offset < 0 or offset >= self.horizon_ns:
             raise MessageError(f'time {t_ns} ns is outside the plan [{self.t_ns}, '
                                f'{self.t_ns + self.horizon_ns}) ns')
+        last = self.__dict__.get('_last_at')
+        if last is not None and last[0] == offset:
+            return last[1]          # asked again for the same time (estimator, leg layer)
+        state = self._at(offset)
+        for array in (state.contact, state.swing_progress, state.swing_duration_s,
+                      state.stance_left_s):
+            array.flags.writeable = False           # shared with the next caller
+        object.__setattr__(self, '_last_at', (offset, state))
+        return state
+
+    def _at(self, offset: int) -> ContactState:
         stance_rows, progress_rows, duration_rows, next_swing, lift_rows = self._lists()
         k = offset // self.step_ns
         into_s = (offset - k * self.step_ns) / NS_PER_S
