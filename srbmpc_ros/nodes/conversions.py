@@ -41,6 +41,7 @@ from typing import Callable, Sequence, Tuple
 
 import math
 import struct
+import threading
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -143,14 +144,16 @@ class _Recent:
     def __init__(self, size: int = 8) -> None:
         self.size = size
         self._values = {}
+        self._lock = threading.Lock()     # realtime: the nodes' executor threads share it
 
     def get(self, key, decode: Callable, data):
         value = self._values.get(key)
         if value is None:
             value = _read_only(decode(data))
-            self._values[key] = value
-            if len(self._values) > self.size:
-                del self._values[next(iter(self._values))]
+            with self._lock:
+                self._values[key] = value
+                while len(self._values) > self.size:
+                    del self._values[next(iter(self._values))]
         return value
 
 

@@ -109,3 +109,28 @@ def test_malformed_bytes_are_refused_with_a_reason():
         cv.imu_from_bytes(zero)
     with pytest.raises(MessageError, match='refusing to publish'):
         cv.JointCodec(NAMES).state_bytes(1, np.full(12, np.nan), np.zeros(12), np.zeros(12))
+
+
+def test_a_message_is_decoded_once_per_process_and_shared_read_only():
+    """Every subscriber in one process gets its own copy of a message's bytes: the second
+    decode of equal bytes is the first one's value, whose arrays nobody can write into; a
+    malformed message is refused on every decode."""
+    odometry = cv.odometry_bytes(5, [1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 1.0], [0.1, 0.0, 0.0],
+                                 np.zeros(3))
+    first, second = cv.odometry_from_bytes(odometry), cv.odometry_from_bytes(bytes(odometry))
+    assert second is first
+    np.testing.assert_allclose(first.p_world, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match='read-only'):
+        first.p_world[0] = 0.0
+    joints = cv.JointCodec(NAMES).state_bytes(7, *RNG.normal(size=(3, 12)))
+    state = cv.JointCodec(NAMES).state_from_bytes(joints)
+    assert cv.JointCodec(NAMES).state_from_bytes(bytes(joints)) is state
+    assert not state.q_rad.flags.writeable
+    for _ in range(2):
+        with pytest.raises(MessageError, match='truncated'):
+            cv.JointCodec(NAMES).state_from_bytes(joints[:-9])
+    # more distinct messages than the store keeps: each still decodes to its own values
+    stamps = [cv.odometry_from_bytes(cv.odometry_bytes(t, [t, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                                                       np.zeros(3), np.zeros(3))).t_ns
+              for t in range(20)]
+    assert stamps == list(range(20))

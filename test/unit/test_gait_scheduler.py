@@ -101,6 +101,8 @@ def test_plan_lookup_at_one_time_is_the_vectorized_sample():
         plan = sample_gait(load_gait(name), 1_230_000_000, 20_000_000, 15)
         for t_ns in range(plan.t_ns, plan.t_ns + plan.horizon_ns, 1_700_000):
             state, samples = plan.at(t_ns), plan.sample([t_ns])
+            # asked again for the same time (estimator and leg layer): the same, read-only
+            assert plan.at(t_ns) is state and not state.contact.flags.writeable
             np.testing.assert_array_equal(state.contact, samples.stance[0])
             stance = samples.stance[0]
             np.testing.assert_allclose(state.swing_progress,
