@@ -80,13 +80,40 @@ def test_every_executable_is_installed_where_ros2_run_looks(install):
             / 'srbmpc.launch.py').is_file()
 
 
+#: the longest a node may take to appear on the graph: a budget for a loaded machine (imports
+#: of scipy, pybullet and rclpy), not a threshold
+STARTUP_BUDGET_S = 120.0
+
+
+def _appears_on_the_graph(node_name: str, process, budget_s: float) -> bool:
+    """Whether node_name shows up on the ROS graph before the process ends or budget_s."""
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    probe = rclpy.create_node('colcon_build_probe', context=context)
+    try:
+        deadline = time.monotonic() + budget_s
+        while time.monotonic() < deadline and process.poll() is None:
+            if node_name in probe.get_node_names():
+                return True
+            time.sleep(0.1)
+        return False
+    finally:
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 @pytest.mark.parametrize('name', NODES)
 def test_each_node_starts_with_its_defaults(install, name, tmp_path):
     exe = install / 'srbmpc_ros' / 'lib' / 'srbmpc_ros' / name
     process = subprocess.Popen([str(exe)], env=_env(install), cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(4.0)
+        # up = on the ROS graph (bringup: its nodes), however long the imports take on a
+        # loaded machine; a SIGINT during the imports would end it with a traceback
+        expected = 'mpc_node' if name == 'bringup' else name
+        assert _appears_on_the_graph(expected, process, STARTUP_BUDGET_S), \
+            f'{name} not on the graph within {STARTUP_BUDGET_S} s (exit {process.poll()})'
         assert process.poll() is None, process.communicate()[1][-2000:]
     finally:
         if process.poll() is None:
