@@ -213,7 +213,11 @@ class GaitSchedulerNode(StackNode):
                 self._flip.footholds(tau, state.p_world, state.R_world_body))
 
     def on_joints(self, data: bytes) -> None:
-        self._joints[cv.stamp_of(data)] = data
+        stamp = cv.stamp_of(data)
+        if self.joint_states_resent(stamp) and self._last is not None:
+            self.pub_footholds.publish(self._last[2])     # the step waits: send them again
+            self.pub_plan.publish(self._last[1])
+        self._joints[stamp] = data
         if len(self._joints) > 20:
             del self._joints[min(self._joints)]
 

@@ -21,6 +21,8 @@ class PeriodicInput:
         self.lost = 0                 # due messages given up because a later one came
 
     def start(self, t0_ns: int) -> None:
+        """The consumer's step t0 (ns): the first message is due then (once; again after
+        a skip)."""
         if self.due is None:
             self.due = int(t0_ns)
 
@@ -39,25 +41,36 @@ class PeriodicInput:
     def ready(self, t_ns: int) -> bool:
         """Whether every message due for step t has arrived (advances `due`). A message
         stamped after step t means the one due was lost (a producer publishes in stamp
-        order): the step goes on without it (counted in `lost`)."""
+        order): the step goes on without it (counted in `lost`). So does a message up to t
+        whose period puts its successor after t while none came since `due`: what was due
+        was given up on (skip) or never comes (the producer started late, or anew), and
+        no message up to t can follow it."""
         if self.due is None:
             return True
-        while self.due < t_ns or (self.due == t_ns and not self.strict):
-            limit = t_ns - 1 if self.strict else t_ns
+        limit = t_ns - 1 if self.strict else t_ns
+        while self.due <= limit:
             answers = [s for s in self.messages if self.due <= s <= limit]
-            if not answers:
-                if self.latest is not None and self.latest > limit:
-                    self.lost += 1
-                    self.due = limit + 1
-                    return True
-                return False
-            stamp = min(answers)
-            self.due = stamp + self.periods[stamp]
+            if answers:
+                stamp = min(answers)
+                self.due = stamp + self.periods[stamp]
+                continue
+            older = [s for s in self.messages if s <= limit]
+            if older and max(older) + self.periods[max(older)] > limit:
+                self.due = max(older) + self.periods[max(older)]
+                return True
+            if self.latest is not None and self.latest > limit:
+                self.lost += 1
+                self.due = limit + 1
+                return True
+            return False
         return True
 
     def skip(self, t_ns: int) -> None:
-        """Give up waiting at step t (a timeout): the next message is due after t."""
-        self.due = t_ns + 1
+        """Give up waiting at step t (a timeout, or the producer is gone): the input starts
+        again at the consumer's next step (start), as at its first. A strict input (the
+        estimator's plan) then needs nothing at that step: a producer that comes (back)
+        makes its first message from that step's outputs, so it cannot answer before."""
+        self.due = None
 
     def newest(self):
         """The newest message (realtime: whatever arrived last by stamp), or None."""

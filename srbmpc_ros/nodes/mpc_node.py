@@ -206,6 +206,8 @@ class MpcNode(StackNode):
 
     def on_joints(self, data: bytes) -> None:
         t_ns = cv.stamp_of(data)
+        if self.joint_states_resent(t_ns) and self._last is not None:
+            self.pub.publish(self._last[1])          # the step waits: send the GRFs again
         if self.lockstep and self._next_tick is not None and t_ns < self._next_tick:
             return                     # not a tick's: not decoded
         state = self.codec.state_from_bytes(data)

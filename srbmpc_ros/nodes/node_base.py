@@ -69,6 +69,7 @@ class StackNode(Node):
         # nodes' own on-set checks), mirror it into self.params, which the nodes read
         self.add_post_set_parameters_callback(self._mirror_parameters)
         self.counters = {'rejected': 0, 'timeouts': 0}
+        self._newest_joints_ns = None     # lock-step: the newest joint_states stamp seen
         self.rates = RateMonitor()
         self._last_report = None
         self._last_log = {}
@@ -90,6 +91,21 @@ class StackNode(Node):
         self.plans.add(plan.t_ns, plan.step_ns, plan)
         if self.lockstep or self.PROCESS_ON_PLAN:
             self.process()
+
+    def joint_states_resent(self, t_ns: int) -> bool:
+        """Lock-step: whether a joint_states stamp (ns) is the newest one seen before: the
+        simulator resends a step's sensors while it waits for their answer, and a node
+        whose outputs are periodic (plan, GRFs) then sends its last one again, for a
+        subscriber that matched after it went out (a reliable, volatile topic does not
+        deliver it to that one, and nothing later replaces it before the step that needs
+        it). Remembers the newest stamp. Realtime: always False."""
+        if not self.lockstep:
+            return False
+        if t_ns == self._newest_joints_ns:
+            return True
+        if self._newest_joints_ns is None or t_ns > self._newest_joints_ns:
+            self._newest_joints_ns = t_ns
+        return False
 
     @staticmethod
     def keep_recent(store: dict, t_ns: int, value, limit: int = 200) -> None:

@@ -35,7 +35,7 @@ from ..sim.pybullet_world import ImuNoise, PyBulletWorld
 from ..sim.sensor_model import SensorStream, StreamSettings
 from . import conversions as cv
 from . import parameters
-from .lockstep import RESEND, TIMEOUT, paused_at, wait_verdict
+from .lockstep import RESEND, TIMEOUT, PeriodicInput, paused_at, wait_verdict
 from .loop_stats import LoopStats
 from .node_base import CLOCK_QOS, StackNode, run
 
@@ -85,8 +85,9 @@ class SimNode(StackNode):
         self.counters.update(steps=0, resends=0, commands=0, command_timeouts=0, overruns=0,
                              dropped_samples=0)
         self._commands = {}           # lock-step: stamp ns -> JointCommand
-        self._grf_stamps = {}         # stamp ns -> MPC step ns
-        self._grf_due = 0             # the first MPC tick answers the first sensors
+        #: lock-step: the GRF stamps (and MPC steps); the first MPC tick answers the first
+        #: sensors
+        self.grfs = PeriodicInput()
         self._pushes = []             # (stamp ns, force)
         self._latest = (-1, _DAMP)    # realtime: (stamp ns, command) in force
         self._published_ns = None
@@ -149,7 +150,7 @@ class SimNode(StackNode):
         if not self.lockstep:
             return
         plan = cv.grf_from_bytes(data)
-        self._grf_stamps[plan.t_ns] = plan.step_ns
+        self.grfs.add(plan.t_ns, plan.step_ns, None)
         self.advance()
 
     def on_push(self, msg: WrenchStamped) -> None:
@@ -164,28 +165,23 @@ class SimNode(StackNode):
             self.publish_truth()
             self.publish_sensors()
 
-    def _grf_ready(self, t_ns: int) -> bool:
-        while self._grf_due <= t_ns:
-            answers = [s for s in self._grf_stamps if self._grf_due <= s <= t_ns]
-            if not answers:
-                return False
-            stamp = min(answers)
-            self._grf_due = stamp + self._grf_stamps[stamp]
-        self._grf_stamps = {s: v for s, v in self._grf_stamps.items() if s >= t_ns}
-        return True
-
     def advance(self) -> None:
         """Step while the answers for the published sensors are in."""
         while self._published_ns is not None and not self._paused():
             t = self._published_ns
-            if t not in self._commands or not self._grf_ready(t):
+            self.grfs.start(t)              # (again, after a timeout gave up on one)
+            if t not in self._commands or not self.grfs.ready(t):
                 return
             self._step_lockstep(self._commands.pop(t))
             self._first_answer = True
 
     def watchdog(self) -> None:
-        if self._published_ns is None or self._paused():
+        if self._published_ns is None:
             return
+        if self._paused():      # a pause is no wait for an answer: it starts on release
+            self._wait_start = time.monotonic()
+            return
+        self.advance()          # answers that came during a pause
         now = time.monotonic()
         waited = now - self._wait_start
         verdict = wait_verdict(self.params, waited, now - self._last_send, self._first_answer)
@@ -194,7 +190,7 @@ class SimNode(StackNode):
             self.warn_throttled('timeout', f'lock-step: no command/GRF for t = '
                                 f'{self._published_ns / 1e9:.3f} s after {waited:.2f} s; '
                                 f'stepping with damping')
-            self._grf_due = self._published_ns + 1
+            self.grfs.skip(self._published_ns)
             self._step_lockstep(self._commands.pop(self._published_ns, _DAMP))
         elif verdict == RESEND:
             self.count('resends')
