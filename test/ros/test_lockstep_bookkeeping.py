@@ -53,3 +53,47 @@ def test_plan_lookup_outside_its_span_is_an_error():
     with pytest.raises(MessageError):
         plan.at(50 * MS)
     assert plan.contact_sequence(0, 0.02, 7).shape == (7, 4)
+
+
+def test_after_a_skip_the_producers_period_says_when_the_next_one_is_due():
+    """A consumer that gave up on an absent producer (skip) and then gets the producer's
+    message late (it came up late, or its first message was lost and resent): the message's
+    period says the next comes after the next steps, so they do not wait (issue 8's
+    start-up stall: they waited for good)."""
+    grf = PeriodicInput()
+    grf.start(0)
+    assert not grf.ready(0)
+    grf.skip(0)                                   # the MPC was not on the graph yet
+    grf.start(2 * MS)
+    assert not grf.ready(2 * MS)                  # still nothing: the watchdog decides
+    grf.add(0, 20 * MS, 'g0')                     # the MPC came up; its first tick at 0
+    assert grf.ready(2 * MS) and grf.ready(18 * MS) and grf.at(18 * MS) == 'g0'
+    assert not grf.ready(20 * MS)                 # the next tick's is due again
+    grf.add(20 * MS, 20 * MS, 'g1')
+    assert grf.ready(20 * MS) and grf.lost == 0
+
+
+def test_a_skipped_strict_input_starts_again_at_the_next_step():
+    """The estimator's plan (stamped before t): after a skip the next step needs none, as
+    the first step: a scheduler that joins then makes its first plan from that step's
+    estimate."""
+    plan = PeriodicInput(strict=True)
+    plan.start(0)
+    assert plan.ready(0) and not plan.ready(2 * MS)
+    plan.skip(2 * MS)
+    plan.start(4 * MS)
+    assert plan.ready(4 * MS)
+    assert not plan.ready(6 * MS)                 # the plan made from the estimate of 4 ms
+    plan.add(4 * MS, 20 * MS, 'p4')
+    assert plan.ready(6 * MS) and plan.ready(24 * MS) and not plan.ready(25 * MS)
+
+
+def test_a_consumer_that_starts_after_the_producers_newest_message_uses_it():
+    """A restarted consumer's first step falls between two messages: the newest one up to
+    it is in force, and its period says the next one is not due yet."""
+    grf = PeriodicInput()
+    grf.start(1004 * MS)
+    assert not grf.ready(1004 * MS)
+    grf.add(1000 * MS, 20 * MS, 'g')
+    assert grf.ready(1004 * MS) and grf.at(1004 * MS) == 'g'
+    assert not grf.ready(1020 * MS)
