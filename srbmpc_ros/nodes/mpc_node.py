@@ -92,6 +92,7 @@ class MpcNode(StackNode):
         self._next_tick = None
         self._last = None                # (stamp, grf bytes)
         self._reset = False
+        self._solved_ns = None           # stamp of the last tick the MPC solved
         self.last_output = None
         self.counters.update(ticks=0, qp_solved=0, qp_failures=0, no_qp_ticks=0,
                              safe_stance=0, overtime_ticks=0)
@@ -303,10 +304,13 @@ class MpcNode(StackNode):
         """One MPC tick on fresh inputs; None when the plan names an unknown gait."""
         state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
                                estimate.w_body)
-        if self._last is not None and t_ns - self._last[0] > 3 * self.step_ns:
-            # a gap in the estimates (the estimator died and came back, perhaps in a new odom
-            # frame): the reference restarts from the estimate, never chases the old one
+        if self._solved_ns is not None and t_ns - self._solved_ns > 3 * self.step_ns:
+            # a gap in the solved ticks (the estimator died and came back, perhaps in a new
+            # odom frame; the safe stance the watchdog sent meanwhile is no tick of the
+            # reference): the reference and the ground plane restart from the estimate,
+            # never chase the old frame's
             self._reset = False
+            self.ground = None
             self.count('reference_resets')
         if not self._reset:
             self.core.reset(t_ns / cv.NS_PER_S, state)
@@ -343,6 +347,7 @@ class MpcNode(StackNode):
             self.rates.expect('published.grf', 1.0 / self.core.dt_s)
             self._schedule_show()
         self.last_output = out
+        self._solved_ns = t_ns
         self._visual = (t_ns, out, estimate.R_world_body)
         self._count_outcome(out)
         return out

@@ -35,6 +35,9 @@ FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR_PROCESSES', '0.1'))
 ESTIMATE_LOSS_S = 0.05
 GRF_LOSS_S = 0.15
 COMMAND_LOSS_S = 0.05
+#: wall seconds a restarted node may take to come up (only ends a hang; nothing is judged on
+#: it)
+START_UP_WALL_S = 120.0
 
 
 class Watcher(Node):
@@ -44,11 +47,15 @@ class Watcher(Node):
         super().__init__('death_watcher', context=context)
         self.codec = cv.JointCodec(joint_names())
         self.truth, self.commands, self.grf_stamps, self.sim = {}, [], [], {}
+        self.estimate_stamps = []
         self.bad = []
         self.cmd = self.create_publisher(Twist, 'cmd_vel', RELIABLE)
         self.create_subscription(Odometry, 'ground_truth/odom', self._truth, LATEST, raw=True)
         self.create_subscription(JointState, 'joint_commands', self._command, LATEST, raw=True)
         self.create_subscription(JointTrajectory, 'grf', self._grf, LATEST, raw=True)
+        self.create_subscription(Odometry, 'state_estimate',
+                                 lambda data: self.estimate_stamps.append(cv.stamp_of(data)),
+                                 LATEST, raw=True)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._diagnostics, 20)
 
     def _truth(self, data):
@@ -138,9 +145,16 @@ def test_killed_nodes_lead_to_damping_and_a_restart_resumes():
             assert (first - killed_at) / 1e9 < loss_s, (victim, (first - killed_at) / 1e9)
             processes.start(victim)                            # the stack resumes
             restarted_at = watcher.t_ns
+            # the window starts at the restarted node's first output, not at its spawn: its
+            # start-up takes wall seconds (imports, building the QP), sim seconds at FACTOR
+            # that a loaded machine would otherwise take out of the window
+            outputs = watcher.estimate_stamps if victim == 'state_estimator_node' \
+                else watcher.grf_stamps
+            _spin_until(executor, lambda: outputs and outputs[-1] > restarted_at,
+                        START_UP_WALL_S, processes, watcher)
             _spin_sim(executor, watcher, 2.5, processes)
-            # the last half second: commanding again (the start-up of a process takes a
-            # moment of sim time; the stack stands up first if the body sank)
+            # the last half second: commanding again (the stack stands up first if the body
+            # sank)
             recent = [d for t, d in watcher.commands if t > watcher.t_ns - 0.5e9]
             print(victim, 'safe commands in the last 0.5 s', sum(recent), 'of', len(recent))
             # (an input late by more than its timeout on a loaded machine makes one safe
