@@ -166,11 +166,6 @@ class GaitSchedulerNode(StackNode):
         state = cv.odometry_from_bytes(data)
         if self._last is None:
             self.scheduler.reset(t / cv.NS_PER_S)
-        elif t - self._last[0] > 3 * self.step_ns:
-            # a gap in the estimates (the estimator died and came back, perhaps in a new
-            # odom frame): the ground plane restarts from the feet in the estimate's frame
-            self.ground = None
-            self.count('ground_resets')
         self._update_ground(t, state)
         command = self._current_command()
         flip = self._flip_step(t, state)

@@ -307,10 +307,9 @@ class MpcNode(StackNode):
         if self._solved_ns is not None and t_ns - self._solved_ns > 3 * self.step_ns:
             # a gap in the solved ticks (the estimator died and came back, perhaps in a new
             # odom frame; the safe stance the watchdog sent meanwhile is no tick of the
-            # reference): the reference and the ground plane restart from the estimate,
-            # never chase the old frame's
+            # reference): the reference restarts from the estimate, never chases the old
+            # frame's
             self._reset = False
-            self.ground = None
             self.count('reference_resets')
         if not self._reset:
             self.core.reset(t_ns / cv.NS_PER_S, state)
