@@ -47,15 +47,11 @@ class Watcher(Node):
         super().__init__('death_watcher', context=context)
         self.codec = cv.JointCodec(joint_names())
         self.truth, self.commands, self.grf_stamps, self.sim = {}, [], [], {}
-        self.estimate_stamps = []
         self.bad = []
         self.cmd = self.create_publisher(Twist, 'cmd_vel', RELIABLE)
         self.create_subscription(Odometry, 'ground_truth/odom', self._truth, LATEST, raw=True)
         self.create_subscription(JointState, 'joint_commands', self._command, LATEST, raw=True)
         self.create_subscription(JointTrajectory, 'grf', self._grf, LATEST, raw=True)
-        self.create_subscription(Odometry, 'state_estimate',
-                                 lambda data: self.estimate_stamps.append(cv.stamp_of(data)),
-                                 LATEST, raw=True)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._diagnostics, 20)
 
     def _truth(self, data):
@@ -102,6 +98,21 @@ def _spin_until(executor, condition, wall_s, processes, watcher=None):
         assert time.monotonic() < deadline, 'timed out'
 
 
+def _first_output(executor, watcher, victim, after_ns, processes):
+    """Spin until the (restarted) victim's output stamped after after_ns arrives (a
+    subscription only meanwhile: the watcher takes as little as it can from the stack)."""
+    topic, msg_type = (('state_estimate', Odometry) if victim == 'state_estimator_node'
+                       else ('grf', JointTrajectory))
+    stamps = []
+    subscription = watcher.create_subscription(
+        msg_type, topic, lambda data: stamps.append(cv.stamp_of(data)), LATEST, raw=True)
+    try:
+        _spin_until(executor, lambda: stamps and max(stamps) > after_ns, START_UP_WALL_S,
+                    processes, watcher)
+    finally:
+        watcher.destroy_subscription(subscription)
+
+
 def _spin_sim(executor, watcher, seconds, processes):
     target = watcher.t_ns + int(seconds * 1e9)
     _spin_until(executor, lambda: watcher.t_ns >= target, 60.0 + 4 * seconds / FACTOR,
@@ -140,6 +151,10 @@ def test_killed_nodes_lead_to_damping_and_a_restart_resumes():
             killed_at = watcher.t_ns
             processes.kill(victim)
             _spin_sim(executor, watcher, 0.3, processes)
+            if victim == 'mpc_node':
+                # the watcher's newest ground truth lags the sim on a loaded machine: the
+                # dead MPC's last GRF is a later lower bound of the kill's sim time
+                killed_at = max(killed_at, max(watcher.grf_stamps))
             first = damping_after(killed_at)
             assert first is not None, f'no safe behaviour after killing {victim}'
             assert (first - killed_at) / 1e9 < loss_s, (victim, (first - killed_at) / 1e9)
@@ -148,10 +163,7 @@ def test_killed_nodes_lead_to_damping_and_a_restart_resumes():
             # the window starts at the restarted node's first output, not at its spawn: its
             # start-up takes wall seconds (imports, building the QP), sim seconds at FACTOR
             # that a loaded machine would otherwise take out of the window
-            outputs = watcher.estimate_stamps if victim == 'state_estimator_node' \
-                else watcher.grf_stamps
-            _spin_until(executor, lambda: outputs and outputs[-1] > restarted_at,
-                        START_UP_WALL_S, processes, watcher)
+            _first_output(executor, watcher, victim, restarted_at, processes)
             _spin_sim(executor, watcher, 2.5, processes)
             # the last half second: commanding again (the stack stands up first if the body
             # sank)
