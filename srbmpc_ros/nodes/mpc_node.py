@@ -99,6 +99,7 @@ class MpcNode(StackNode):
         self._slack_ns = 0 if self.lockstep else REALTIME_TICK_SLACK_NS
         self._last = None                # (stamp, grf bytes)
         self._reset = False
+        self._solved_ns = None           # stamp of the last tick the MPC solved
         self.last_output = None
         self.counters.update(ticks=0, qp_solved=0, qp_failures=0, no_qp_ticks=0,
                              safe_stance=0, overtime_ticks=0)
@@ -213,6 +214,8 @@ class MpcNode(StackNode):
 
     def on_joints(self, data: bytes) -> None:
         t_ns = cv.stamp_of(data)
+        if self.joint_states_resent(t_ns) and self._last is not None:
+            self.pub.publish(self._last[1])          # the step waits: send the GRFs again
         if self.lockstep and self._next_tick is not None and t_ns < self._next_tick:
             return                     # not a tick's: not decoded
         state = self.codec.state_from_bytes(data)
@@ -321,9 +324,11 @@ class MpcNode(StackNode):
         """One MPC tick on fresh inputs; None when the plan names an unknown gait."""
         state = RigidBodyState(estimate.p_world, estimate.v_world, estimate.R_world_body,
                                estimate.w_body)
-        if self._last is not None and t_ns - self._last[0] > 3 * self.step_ns:
-            # a gap in the estimates (the estimator died and came back, perhaps in a new odom
-            # frame): the reference restarts from the estimate, never chases the old one
+        if self._solved_ns is not None and t_ns - self._solved_ns > 3 * self.step_ns:
+            # a gap in the solved ticks (the estimator died and came back, perhaps in a new
+            # odom frame; the safe stance the watchdog sent meanwhile is no tick of the
+            # reference): the reference restarts from the estimate, never chases the old
+            # frame's
             self._reset = False
             self.count('reference_resets')
         if not self._reset:
@@ -361,6 +366,7 @@ class MpcNode(StackNode):
             self.rates.expect('published.grf', 1.0 / self.core.dt_s)
             self._schedule_show()
         self.last_output = out
+        self._solved_ns = t_ns
         self._visual = (t_ns, out, estimate.R_world_body)
         self._count_outcome(out)
         return out

@@ -35,6 +35,9 @@ FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR_PROCESSES', '0.1'))
 ESTIMATE_LOSS_S = 0.05
 GRF_LOSS_S = 0.15
 COMMAND_LOSS_S = 0.05
+#: wall seconds a restarted node may take to come up (only ends a hang; nothing is judged on
+#: it)
+START_UP_WALL_S = 120.0
 
 
 class Watcher(Node):
@@ -95,6 +98,21 @@ def _spin_until(executor, condition, wall_s, processes, watcher=None):
         assert time.monotonic() < deadline, 'timed out'
 
 
+def _first_output(executor, watcher, victim, after_ns, processes):
+    """Spin until the (restarted) victim's output stamped after after_ns arrives (a
+    subscription only meanwhile: the watcher takes as little as it can from the stack)."""
+    topic, msg_type = (('state_estimate', Odometry) if victim == 'state_estimator_node'
+                       else ('grf', JointTrajectory))
+    stamps = []
+    subscription = watcher.create_subscription(
+        msg_type, topic, lambda data: stamps.append(cv.stamp_of(data)), LATEST, raw=True)
+    try:
+        _spin_until(executor, lambda: stamps and max(stamps) > after_ns, START_UP_WALL_S,
+                    processes, watcher)
+    finally:
+        watcher.destroy_subscription(subscription)
+
+
 def _spin_sim(executor, watcher, seconds, processes):
     target = watcher.t_ns + int(seconds * 1e9)
     _spin_until(executor, lambda: watcher.t_ns >= target, 60.0 + 4 * seconds / FACTOR,
@@ -133,14 +151,22 @@ def test_killed_nodes_lead_to_damping_and_a_restart_resumes():
             killed_at = watcher.t_ns
             processes.kill(victim)
             _spin_sim(executor, watcher, 0.3, processes)
+            if victim == 'mpc_node':
+                # the watcher's newest ground truth lags the sim on a loaded machine: the
+                # dead MPC's last GRF is a later lower bound of the kill's sim time
+                killed_at = max(killed_at, max(watcher.grf_stamps))
             first = damping_after(killed_at)
             assert first is not None, f'no safe behaviour after killing {victim}'
             assert (first - killed_at) / 1e9 < loss_s, (victim, (first - killed_at) / 1e9)
             processes.start(victim)                            # the stack resumes
             restarted_at = watcher.t_ns
+            # the window starts at the restarted node's first output, not at its spawn: its
+            # start-up takes wall seconds (imports, building the QP), sim seconds at FACTOR
+            # that a loaded machine would otherwise take out of the window
+            _first_output(executor, watcher, victim, restarted_at, processes)
             _spin_sim(executor, watcher, 2.5, processes)
-            # the last half second: commanding again (the start-up of a process takes a
-            # moment of sim time; the stack stands up first if the body sank)
+            # the last half second: commanding again (the stack stands up first if the body
+            # sank)
             recent = [d for t, d in watcher.commands if t > watcher.t_ns - 0.5e9]
             print(victim, 'safe commands in the last 0.5 s', sum(recent), 'of', len(recent))
             # (an input late by more than its timeout on a loaded machine makes one safe
