@@ -147,11 +147,25 @@ def row_line(row: dict) -> str:
             f"{_f(None if miss is None else 100.0 * miss, '5.1f')} %{extra}")
 
 
+def floor_line(row: dict) -> str:
+    """One line of the rclpy floor (tools/bench_floor) at a realtime factor's sample rate."""
+    head = (f"{'rclpy floor':<16} {'empty answer':<18} {'realtime':<8} "
+            f"{'factor ' + format(row['real_time_factor'], 'g'):<26}")
+    if row.get('error'):
+        return f"{head} ERROR: {row['error'][:160]}"
+    return (f"{head} {row['rate_hz']:g} Hz    latency median "
+            f"{_f(row.get('latency_median_ms'), '6.2f')} ms p99 "
+            f"{_f(row.get('latency_p99_ms'), '7.2f')} ms  missed "
+            f"{_f(100.0 * row['deadline_miss_fraction'], '5.1f')} %")
+
+
 def print_report(report: dict) -> None:
     print('\nresults (rtf = sim s / wall s from the first physics step; latency: a '
           'joint_states sample -> its joint_commands)')
     for row in report['results']:
         print('  ' + row_line(row))
+    for row in report.get('floor', []):
+        print('  ' + floor_line(row))
     load = [round(v, 2) for v in report['load_average']]
     load_end = [round(v, 2) for v in report['load_average_end']]
     print(f"\ntargets (load average {load}, calibration {report['calibration_s']:.2f} s CPU; "

@@ -158,6 +158,24 @@ class Bench:
                     passed = middle
         self.realtime[setup] = {'sustained_factor': passed, 'tried': tried}
 
+    def floor(self, factors) -> List[dict]:
+        """The rclpy answer-latency floor (tools/bench_floor: an empty answer in bringup's
+        thread layout) at each factor's wall sample rate, --floor-seconds each."""
+        from .bench_floor import measure_floor
+        rows = []
+        for factor in factors:
+            seconds = self.args.floor_seconds
+            if seconds <= 0.0 or not self.fits(f'floor at {factor:g}', seconds + 2.0):
+                break
+            rate = 500.0 * factor
+            try:
+                row = {'real_time_factor': factor, **measure_floor(seconds, rate)}
+            except Exception as err:  # noqa: BLE001  (reported, the bench goes on)
+                row = {'real_time_factor': factor, 'error': f'{type(err).__name__}: {err}'}
+            rows.append(row)
+            print('  ' + report.floor_line(row), flush=True)
+        return rows
+
     def baseline(self, path: str, label: str, setup: str) -> None:
         keys = {'design': label, 'setup': setup, 'mode': 'lockstep'}
         estimate = self.args.duration / 0.02 + STARTUP_S['baseline']
@@ -221,6 +239,9 @@ def _parse(argv):
                         choices=['core_only', 'one_process', 'separate_processes'])
     parser.add_argument('--no-variants', action='store_true',
                         help='only the default rows and the realtime search')
+    parser.add_argument('--floor-seconds', type=float, default=10.0,
+                        help='wall seconds of each rclpy-floor run (tools/bench_floor) at the '
+                        'realtime factors tried; 0: none')
     parser.add_argument('--budget', type=float, default=840.0,
                         help='wall seconds after which optional runs are skipped (default 840)')
     parser.add_argument('--run-timeout', type=float, default=300.0,
@@ -234,6 +255,7 @@ def _parse(argv):
     if args.quick:
         args.duration, args.realtime_duration, args.realtime_min_duration = 0.3, 0.3, 0.3
         args.factors, args.no_variants = [1.0], True
+        args.floor_seconds = min(args.floor_seconds, 1.0)
     if not args.factors or args.factors[0] != 1.0 or not all(0 < f <= 1 for f in args.factors):
         parser.error('--factors: values in (0, 1], 1.0 among them (the default row)')
     return args
@@ -280,6 +302,7 @@ def main(argv=None) -> int:
     for setup in ('one_process', 'separate_processes'):
         if setup in setups:
             bench.realtime_search(setup)
+    floor = bench.floor(bench.realtime.get('one_process', {}).get('tried', []))
     if not args.no_variants and 'one_process' in setups:
         half = args.duration / 2.0
         kilohertz = [Parameter('joint_state_rate_hz', value=1000.0),
@@ -288,7 +311,7 @@ def main(argv=None) -> int:
         bench.lockstep('one_process', 'SingleThreadedExecutor', half, executor='single')
     out = {'load_average': load, 'calibration_s': calibration,
            'load_average_end': list(os.getloadavg()), 'calibration_end_s': calibration_s(),
-           'results': _ordered(bench.rows), 'realtime': bench.realtime,
+           'results': _ordered(bench.rows), 'realtime': bench.realtime, 'floor': floor,
            'criterion': report.CRITERION, 'skipped': bench.skipped,
            'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
                        'platform': platform.platform()},
