@@ -25,13 +25,15 @@ joints, r = FK(q) and J = dFK/dq (body frame):
           PD at the backend's rate).
 The backend computes tau = clamp(effort + kp (q_des - q) + kd (qd_des - qd)).
 """
+import math
 from dataclasses import dataclass, field, replace
+
 import numpy as np
 
 from ..errors import ConfigError
 from . import so3
 from .joint_command import JointCommand
-from .leg_kinematics import JOINTS_PER_LEG, NUM_JOINTS, LegKinematics
+from .leg_kinematics import NUM_JOINTS, LegKinematics
 from .legs import NUM_LEGS
 from .robot import RobotModel
 from .swing import swing_samples
@@ -138,31 +140,35 @@ class LegController:
         self.torque_limit_nm = np.asarray(torque_limit_nm, dtype=float)
         if self.torque_limit_nm.shape != (NUM_JOINTS,):
             raise ConfigError(f'torque_limit_nm must have {NUM_JOINTS} entries')
+        if not np.all(np.isfinite(self.torque_limit_nm) & (self.torque_limit_nm > 0.0)):
+            raise ConfigError(f'torque_limit_nm must be finite and > 0, got '
+                              f'{self.torque_limit_nm.tolist()}')
         self.set_gains(gains)
         self.reset(0.0)
 
     def set_gains(self, gains: LegControllerGains) -> None:
         """Live-tunable: takes effect at the next update."""
         self.gains = gains
-        self._kp = np.asarray(gains.swing_kp_cartesian_npm, dtype=float)
-        self._kd = np.asarray(gains.swing_kd_cartesian_nspm, dtype=float)
+        self._kp = tuple(float(k) for k in gains.swing_kp_cartesian_npm)
+        self._kd = tuple(float(k) for k in gains.swing_kd_cartesian_nspm)
 
     def reset(self, t_s: float) -> None:
-        self._lift_off = np.zeros((NUM_LEGS, 3))
-        self._swinging = np.zeros(NUM_LEGS, dtype=bool)
+        self._lift_off = [[0.0, 0.0, 0.0] for _ in range(NUM_LEGS)]     # world (m), per leg
+        self._swinging = [False] * NUM_LEGS
         self._filtered = None       # (t_s, v_world, w_body) of the stance damping's filter
 
-    def _low_pass(self, t_s: float, v_world: np.ndarray, w_body: np.ndarray):
-        """(v, w) through the first-order filter of gains.stance_damping_filter_s (0: passed
-        unchanged; the first sample after reset passes unchanged; a step back in time
-        restarts it)."""
+    def _low_pass(self, t_s: float, v_world: list, w_body: list):
+        """(v, w) (3 floats each) through the first-order filter of
+        gains.stance_damping_filter_s (0: passed unchanged; the first sample after reset
+        passes unchanged; a step back in time restarts it)."""
         tau = self.gains.stance_damping_filter_s
         if tau <= 0.0 or self._filtered is None or not t_s >= self._filtered[0]:
-            self._filtered = (t_s, v_world, w_body)
+            self._filtered = (t_s, list(v_world), list(w_body))
         else:
             t0, v0, w0 = self._filtered
             a = (t_s - t0) / (tau + t_s - t0)
-            self._filtered = (t_s, v0 + a * (v_world - v0), w0 + a * (w_body - w0))
+            self._filtered = (t_s, [v0[i] + a * (v_world[i] - v0[i]) for i in range(3)],
+                              [w0[i] + a * (w_body[i] - w0[i]) for i in range(3)])
         return self._filtered[1], self._filtered[2]
 
     def damping(self, q_rad: np.ndarray, kd: float) -> JointCommand:
@@ -179,70 +185,147 @@ class LegController:
                             np.full(NUM_JOINTS, float(kd)))
 
     def update(self, t_s: float, x: LegInputs) -> LegOutput:
-        """The joint command (effort clamped to the torque limits); never NaN."""
+        """The joint command (effort clamped to the torque limits); never NaN. Plain float
+        arithmetic per leg (numpy costs ~1.5-5 us per call on arrays this small): one
+        kinematics pass, one swing-curve, IK and target-Jacobian pass for the swing legs,
+        one 3x3 solve pass, the command's arrays built once at the end."""
         g = self.gains
-        q = np.asarray(x.q_rad, dtype=float)
-        qd = np.asarray(x.qd_radps, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
-        R = np.asarray(x.R_world_body, dtype=float)
-        p = np.asarray(x.p_world, dtype=float)
-        contact = np.asarray(x.contact, dtype=bool)
-        feet, J = self.kinematics.kinematics(q)
-        # stance: -J^T R^T f (f R = (R^T f)^T row-wise)
-        f_body = np.asarray(x.forces_world, dtype=float) @ R
-        effort = -np.einsum('lij,li->lj', J, f_body)
-        kp = np.zeros((NUM_LEGS, 3))
-        kd = np.full((NUM_LEGS, 3), g.stance_joint_kd)
-        q_des = q.reshape(NUM_LEGS, 3).copy()
-        qd_des = np.zeros((NUM_LEGS, 3))
-        swing = ~contact
-        if contact.any() and g.stance_damping_no_slip > 0.0:
+        q_arr = np.asarray(x.q_rad, dtype=float)
+        feet_arr, J_arr = self.kinematics.kinematics(q_arr)
+        feet, J = feet_arr.tolist(), J_arr.tolist()
+        q = q_arr.reshape(-1).tolist()
+        (R00, R01, R02), (R10, R11, R12), (R20, R21, R22) = \
+            np.asarray(x.R_world_body, dtype=float).tolist()
+        px, py, pz = np.asarray(x.p_world, dtype=float).tolist()
+        vx, vy, vz = np.asarray(x.v_world, dtype=float).tolist()
+        wx, wy, wz = np.asarray(x.w_body, dtype=float).tolist()
+        contact = np.asarray(x.contact, dtype=bool).tolist()
+        forces = np.asarray(x.forces_world, dtype=float).tolist()
+        stance = [leg for leg in range(NUM_LEGS) if contact[leg]]
+        swing = [leg for leg in range(NUM_LEGS) if not contact[leg]]
+        # per leg (abad, pitch, knee); stance defaults: kp 0, kd stance_joint_kd, q_des = q
+        effort = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        q_des = [q[0:3], q[3:6], q[6:9], q[9:12]]
+        qd_des = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        kp = [0.0] * NUM_LEGS
+        kd = [g.stance_joint_kd] * NUM_LEGS
+        # the 3x3 systems J qd_des = foot velocity, solved together at the end
+        systems, rhs, solved_legs = [], [], []
+        for leg in stance:      # -J^T R^T f
+            fx, fy, fz = forces[leg]
+            b0 = fx * R00 + fy * R10 + fz * R20
+            b1 = fx * R01 + fy * R11 + fz * R21
+            b2 = fx * R02 + fy * R12 + fz * R22
+            (a0, a1, a2), (c0, c1, c2), (d0, d1, d2) = J[leg]
+            effort[leg] = [-(a0 * b0 + c0 * b1 + d0 * b2), -(a1 * b0 + c1 * b1 + d1 * b2),
+                           -(a2 * b0 + c2 * b1 + d2 * b2)]
+        no_slip = g.stance_damping_no_slip
+        if stance and no_slip > 0.0:
             # stance damping towards the joint velocity that keeps the foot still on the
             # ground: v_foot,body = -R^T v - w x r (not towards zero joint velocity, which
             # brakes the leg and bends its force out of the friction cone at speed), times
             # stance_damping_no_slip
-            legs = np.flatnonzero(contact)
-            v, w = self._low_pass(t_s, np.asarray(x.v_world, dtype=float),
-                                  np.asarray(x.w_body, dtype=float))
-            still = -v @ R - feet[legs] @ so3.hat(w).T
-            qd_des[legs] = np.clip(g.stance_damping_no_slip * so3.solve3(J[legs], still),
-                                   -STANCE_QD_LIMIT_RADPS, STANCE_QD_LIMIT_RADPS)
-        starting = swing & ~self._swinging
-        if starting.any():
-            self._lift_off[starting] = p + feet[starting] @ R.T
-        self._swinging = swing
-        if swing.any():
-            legs = np.flatnonzero(swing)
-            target = np.asarray(x.footholds_world, dtype=float)[legs] + \
-                [0.0, 0.0, self.foot_radius_m]
-            p_d, v_d, _ = swing_samples(self._lift_off[legs], target, x.swing_height_m,
-                                        np.maximum(np.asarray(x.swing_duration_s)[legs], 1e-3),
-                                        np.asarray(x.swing_progress)[legs])
-            r_d = (p_d - p) @ R
-            # v_rd = R^T (v_d - v) - w x r_d  (rows: r_d @ hat(w)^T = w x r_d)
-            v_rd = (v_d - np.asarray(x.v_world, dtype=float)) @ R - \
-                r_d @ so3.hat(np.asarray(x.w_body, dtype=float)).T
-            J_s = J[legs]
-            v_foot = np.einsum('lij,lj->li', J_s, qd[legs])
-            force = self._kp * (r_d - feet[legs]) + self._kd * (v_rd - v_foot)
-            effort[legs] = np.einsum('lij,li->lj', J_s, force)
-            q_des[legs] = self.kinematics.ik(r_d, legs)[0]
+            (fvx, fvy, fvz), (fwx, fwy, fwz) = self._low_pass(t_s, (vx, vy, vz), (wx, wy, wz))
+            nx, ny, nz = -fvx, -fvy, -fvz
+            b0 = nx * R00 + ny * R10 + nz * R20
+            b1 = nx * R01 + ny * R11 + nz * R21
+            b2 = nx * R02 + ny * R12 + nz * R22
+            for leg in stance:
+                rx, ry, rz = feet[leg]
+                systems.append(J[leg])
+                rhs.append((b0 - (fwy * rz - fwz * ry), b1 - (fwz * rx - fwx * rz),
+                            b2 - (fwx * ry - fwy * rx)))
+                solved_legs.append(leg)
+        swinging = self._swinging
+        for leg in swing:
+            if not swinging[leg]:        # lift-off: p + R r
+                rx, ry, rz = feet[leg]
+                self._lift_off[leg] = [px + (R00 * rx + R01 * ry + R02 * rz),
+                                       py + (R10 * rx + R11 * ry + R12 * rz),
+                                       pz + (R20 * rx + R21 * ry + R22 * rz)]
+        self._swinging = [not c for c in contact]
+        if swing:
+            qd = np.asarray(x.qd_radps, dtype=float).reshape(-1).tolist()
+            holds = np.asarray(x.footholds_world, dtype=float).tolist()
+            durations = np.asarray(x.swing_duration_s, dtype=float).tolist()
+            progress = np.asarray(x.swing_progress, dtype=float).tolist()
+            radius = self.foot_radius_m
+            p_d, v_d, _ = swing_samples(
+                [self._lift_off[leg] for leg in swing],
+                [[holds[leg][0] + 0.0, holds[leg][1] + 0.0, holds[leg][2] + radius]
+                 for leg in swing], x.swing_height_m,
+                [max(durations[leg], 1e-3) for leg in swing], [progress[leg] for leg in swing])
+            (kx, ky, kz), (dx, dy, dz) = self._kp, self._kd
+            targets, velocities = [], []
+            for leg, (ax, ay, az), (ux, uy, uz) in zip(swing, p_d.tolist(), v_d.tolist()):
+                ax, ay, az = ax - px, ay - py, az - pz
+                ux, uy, uz = ux - vx, uy - vy, uz - vz
+                # r_d = R^T (p_d - p), v_rd = R^T (v_d - v) - w x r_d
+                r0 = ax * R00 + ay * R10 + az * R20
+                r1 = ax * R01 + ay * R11 + az * R21
+                r2 = ax * R02 + ay * R12 + az * R22
+                s0 = (ux * R00 + uy * R10 + uz * R20) - (wy * r2 - wz * r1)
+                s1 = (ux * R01 + uy * R11 + uz * R21) - (wz * r0 - wx * r2)
+                s2 = (ux * R02 + uy * R12 + uz * R22) - (wx * r1 - wy * r0)
+                (a0, a1, a2), (c0, c1, c2), (d0, d1, d2) = J[leg]
+                rx, ry, rz = feet[leg]
+                q0, q1, q2 = qd[3 * leg:3 * leg + 3]
+                # Cartesian PD force, then J^T
+                f0 = kx * (r0 - rx) + dx * (s0 - (a0 * q0 + a1 * q1 + a2 * q2))
+                f1 = ky * (r1 - ry) + dy * (s1 - (c0 * q0 + c1 * q1 + c2 * q2))
+                f2 = kz * (r2 - rz) + dz * (s2 - (d0 * q0 + d1 * q1 + d2 * q2))
+                effort[leg] = [a0 * f0 + c0 * f1 + d0 * f2, a1 * f0 + c1 * f1 + d1 * f2,
+                               a2 * f0 + c2 * f1 + d2 * f2]
+                targets.append((r0, r1, r2))
+                velocities.append((s0, s1, s2))
+                kp[leg], kd[leg] = g.swing_joint_kp, g.swing_joint_kd
+            for leg, angles in zip(swing, self.kinematics.ik(targets, swing)[0].tolist()):
+                q_des[leg] = angles
             # the curve's joint velocity: the Jacobian at the target, not at the measurement
-            qd_des[legs] = so3.solve3(self.kinematics.jacobians(q_des)[legs], v_rd)
-            kp[legs] = g.swing_joint_kp
-            kd[legs] = g.swing_joint_kd
-        bad = ~np.isfinite(np.concatenate([effort, q_des, qd_des], axis=1)).all(axis=1)
-        if bad.any():      # replaced by joint damping on that leg, and reported
-            effort[bad], q_des[bad], qd_des[bad], kp[bad] = 0.0, 0.0, 0.0, 0.0
-            q_des[bad] = q.reshape(NUM_LEGS, 3)[bad]
-            kd[bad] = max(g.stance_joint_kd, g.swing_joint_kd)
-        # stance legs: scale the leg's torques together, so a force the actuators cannot
-        # reach keeps its direction (inside the friction cone); swing legs: clipped
-        limit = self.torque_limit_nm.reshape(NUM_LEGS, 3)
-        ratio = np.max(np.abs(effort) / limit, axis=1)
-        scale = np.where(contact & (ratio > 1.0), 1.0 / np.maximum(ratio, 1.0), 1.0)
-        effort = effort.reshape(-1)
-        saturated = np.abs(effort) > self.torque_limit_nm
-        effort = np.clip((effort.reshape(NUM_LEGS, 3) * scale[:, None]).reshape(-1),
-                         -self.torque_limit_nm, self.torque_limit_nm)
-        return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
-                                      kp.reshape(-1), kd.reshape(-1)), bad, saturated)
+            J_des = self.kinematics.kinematics(q_des[0] + q_des[1] + q_des[2]
+                                               + q_des[3])[1].tolist()
+            systems += [J_des[leg] for leg in swing]
+            rhs += velocities
+            solved_legs += swing
+        if systems:
+            limit = STANCE_QD_LIMIT_RADPS
+            for leg, (e0, e1, e2) in zip(solved_legs, so3.solve3(systems, rhs).tolist()):
+                if contact[leg]:
+                    e0, e1, e2 = no_slip * e0, no_slip * e1, no_slip * e2
+                    qd_des[leg] = [min(max(e0, -limit), limit), min(max(e1, -limit), limit),
+                                   min(max(e2, -limit), limit)]
+                else:
+                    qd_des[leg] = [e0, e1, e2]
+        # a non-finite leg is replaced by joint damping on that leg, and reported; stance
+        # legs: the leg's torques scaled together, so a force the actuators cannot reach
+        # keeps its direction (inside the friction cone); swing legs: clipped
+        limits = self.torque_limit_nm.tolist()
+        isfinite = math.isfinite
+        bad, saturated, effort_out, kp_out, kd_out = [], [], [], [], []
+        for leg in range(NUM_LEGS):
+            e0, e1, e2 = effort[leg]
+            values = effort[leg] + q_des[leg] + qd_des[leg]
+            if not isfinite(sum(values)) and not all(map(isfinite, values)):
+                bad.append(True)
+                e0 = e1 = e2 = 0.0
+                q_des[leg], qd_des[leg] = q[3 * leg:3 * leg + 3], [0.0, 0.0, 0.0]
+                kp[leg], kd[leg] = 0.0, max(g.stance_joint_kd, g.swing_joint_kd)
+            else:
+                bad.append(False)
+            l0, l1, l2 = limits[3 * leg:3 * leg + 3]
+            saturated += (abs(e0) > l0, abs(e1) > l1, abs(e2) > l2)
+            if contact[leg]:
+                ratio = max(abs(e0) / l0, abs(e1) / l1, abs(e2) / l2)
+                if ratio > 1.0:
+                    scale = 1.0 / ratio
+                    e0, e1, e2 = e0 * scale, e1 * scale, e2 * scale
+            effort_out += (min(max(e0, -l0), l0), min(max(e1, -l1), l1),
+                           min(max(e2, -l2), l2))
+            kp_out += (kp[leg],) * 3
+            kd_out += (kd[leg],) * 3
+        return LegOutput(
+            JointCommand(np.array(effort_out, dtype=float),
+                         np.array(q_des[0] + q_des[1] + q_des[2] + q_des[3], dtype=float),
+                         np.array(qd_des[0] + qd_des[1] + qd_des[2] + qd_des[3], dtype=float),
+                         np.array(kp_out, dtype=float), np.array(kd_out, dtype=float)),
+            np.array(bad, dtype=bool), np.array(saturated, dtype=bool))

@@ -4,10 +4,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from srbmpc_ros.core import so3
 from srbmpc_ros.core.joint_command import command_torque
-from srbmpc_ros.core.leg_controller import LegController, LegControllerGains, LegInputs
-from srbmpc_ros.core.leg_kinematics import (LegKinematics, joint_table, nominal_joint_angles,
-                                            stance_torques)
+from srbmpc_ros.core.joint_command import JointCommand
+from srbmpc_ros.core.leg_controller import (STANCE_QD_LIMIT_RADPS, LegController,
+                                            LegControllerGains, LegInputs, LegOutput)
+from srbmpc_ros.core.leg_kinematics import (JOINTS_PER_LEG, LegKinematics, joint_table,
+                                            nominal_joint_angles, stance_torques)
+from srbmpc_ros.core.legs import NUM_LEGS
+from srbmpc_ros.core.swing import swing_samples
 from srbmpc_ros.core.robot import load_robot
 from srbmpc_ros.errors import ConfigError
 
@@ -208,3 +213,158 @@ def test_blend_mixes_the_torque_of_two_commands_at_every_state():
         q, qd = rng.normal(0.0, 1.0, n), rng.normal(0.0, 5.0, n)
         np.testing.assert_allclose(command_torque(blend(a, b, u), q, qd, 0, 0, no_limit),
                                    command_torque(same, q, qd, 0, 0, no_limit), atol=1e-9)
+
+
+class _PreRewriteLegController(LegController):
+    """PRE-REWRITE REFERENCE: LegController's state and update as they were before update was
+    rewritten in plain floats per leg (numpy on (4, 3) arrays, commit 3a820e4), kept
+    verbatim to check the rewrite computes the same. Not used by the package."""
+
+    def set_gains(self, gains: LegControllerGains) -> None:
+        self.gains = gains
+        self._kp = np.asarray(gains.swing_kp_cartesian_npm, dtype=float)
+        self._kd = np.asarray(gains.swing_kd_cartesian_nspm, dtype=float)
+
+    def reset(self, t_s: float) -> None:
+        self._lift_off = np.zeros((NUM_LEGS, 3))
+        self._swinging = np.zeros(NUM_LEGS, dtype=bool)
+        self._filtered = None
+
+    def _low_pass(self, t_s, v_world, w_body):
+        tau = self.gains.stance_damping_filter_s
+        if tau <= 0.0 or self._filtered is None or not t_s >= self._filtered[0]:
+            self._filtered = (t_s, v_world, w_body)
+        else:
+            t0, v0, w0 = self._filtered
+            a = (t_s - t0) / (tau + t_s - t0)
+            self._filtered = (t_s, v0 + a * (v_world - v0), w0 + a * (w_body - w0))
+        return self._filtered[1], self._filtered[2]
+
+    def update(self, t_s, x):
+        g = self.gains
+        q = np.asarray(x.q_rad, dtype=float)
+        qd = np.asarray(x.qd_radps, dtype=float).reshape(NUM_LEGS, JOINTS_PER_LEG)
+        R = np.asarray(x.R_world_body, dtype=float)
+        p = np.asarray(x.p_world, dtype=float)
+        contact = np.asarray(x.contact, dtype=bool)
+        feet, J = self.kinematics.kinematics(q)
+        f_body = np.asarray(x.forces_world, dtype=float) @ R
+        effort = -np.einsum('lij,li->lj', J, f_body)
+        kp = np.zeros((NUM_LEGS, 3))
+        kd = np.full((NUM_LEGS, 3), g.stance_joint_kd)
+        q_des = q.reshape(NUM_LEGS, 3).copy()
+        qd_des = np.zeros((NUM_LEGS, 3))
+        swing = ~contact
+        if contact.any() and g.stance_damping_no_slip > 0.0:
+            legs = np.flatnonzero(contact)
+            v, w = self._low_pass(t_s, np.asarray(x.v_world, dtype=float),
+                                  np.asarray(x.w_body, dtype=float))
+            still = -v @ R - feet[legs] @ so3.hat(w).T
+            qd_des[legs] = np.clip(g.stance_damping_no_slip * so3.solve3(J[legs], still),
+                                   -STANCE_QD_LIMIT_RADPS, STANCE_QD_LIMIT_RADPS)
+        starting = swing & ~self._swinging
+        if starting.any():
+            self._lift_off[starting] = p + feet[starting] @ R.T
+        self._swinging = swing
+        if swing.any():
+            legs = np.flatnonzero(swing)
+            target = np.asarray(x.footholds_world, dtype=float)[legs] + \
+                [0.0, 0.0, self.foot_radius_m]
+            p_d, v_d, _ = swing_samples(self._lift_off[legs], target, x.swing_height_m,
+                                        np.maximum(np.asarray(x.swing_duration_s)[legs], 1e-3),
+                                        np.asarray(x.swing_progress)[legs])
+            r_d = (p_d - p) @ R
+            v_rd = (v_d - np.asarray(x.v_world, dtype=float)) @ R - \
+                r_d @ so3.hat(np.asarray(x.w_body, dtype=float)).T
+            J_s = J[legs]
+            v_foot = np.einsum('lij,lj->li', J_s, qd[legs])
+            force = self._kp * (r_d - feet[legs]) + self._kd * (v_rd - v_foot)
+            effort[legs] = np.einsum('lij,li->lj', J_s, force)
+            q_des[legs] = self.kinematics.ik(r_d, legs)[0]
+            qd_des[legs] = so3.solve3(self.kinematics.jacobians(q_des)[legs], v_rd)
+            kp[legs] = g.swing_joint_kp
+            kd[legs] = g.swing_joint_kd
+        bad = ~np.isfinite(np.concatenate([effort, q_des, qd_des], axis=1)).all(axis=1)
+        if bad.any():
+            effort[bad], q_des[bad], qd_des[bad], kp[bad] = 0.0, 0.0, 0.0, 0.0
+            q_des[bad] = q.reshape(NUM_LEGS, 3)[bad]
+            kd[bad] = max(g.stance_joint_kd, g.swing_joint_kd)
+        limit = self.torque_limit_nm.reshape(NUM_LEGS, 3)
+        ratio = np.max(np.abs(effort) / limit, axis=1)
+        scale = np.where(contact & (ratio > 1.0), 1.0 / np.maximum(ratio, 1.0), 1.0)
+        effort = effort.reshape(-1)
+        saturated = np.abs(effort) > self.torque_limit_nm
+        effort = np.clip((effort.reshape(NUM_LEGS, 3) * scale[:, None]).reshape(-1),
+                         -self.torque_limit_nm, self.torque_limit_nm)
+        return LegOutput(JointCommand(effort, q_des.reshape(-1), qd_des.reshape(-1),
+                                      kp.reshape(-1), kd.reshape(-1)), bad, saturated)
+
+
+EQUAL_TOL = 1e-9            # rewrite vs pre-rewrite reference, relative and absolute
+CALLS_PER_SEQUENCE = 8
+SEQUENCES = 48              # 384 calls
+
+
+def _random_inputs(rng, contact, nan_leg=None):
+    q = Q0 + rng.normal(0.0, 0.15, 12)
+    p = P0 + rng.normal(0.0, 0.05, 3)
+    R = so3.exp(rng.normal(0.0, 0.3, 3))
+    feet_world = p + KIN.foot_positions(q) @ R.T
+    footholds = feet_world + rng.normal(0.0, 0.05, (4, 3))
+    if nan_leg is not None:
+        footholds[nan_leg, rng.integers(3)] = np.nan
+    forces = np.column_stack([rng.normal(0.0, 20.0, (4, 2)), rng.uniform(0.0, 120.0, 4)])
+    forces *= rng.choice([1.0, 1.0, 8.0], size=(4, 1))      # some beyond the torque limits
+    progress = rng.choice([0.0, 1.0, -0.2, 1.3, rng.uniform(), rng.uniform()], size=4)
+    return LegInputs(q, rng.normal(0.0, 3.0, 12), p, rng.normal(0.0, 0.6, 3), R,
+                     rng.normal(0.0, 1.0, 3), np.asarray(contact, dtype=bool), progress,
+                     rng.uniform(0.0, 0.4, 4), footholds, forces,
+                     float(rng.uniform(0.02, 0.1)))
+
+
+def test_update_equals_the_pre_rewrite_reference_on_random_inputs():
+    """The plain-float update gives the pre-rewrite implementation's command, nonfinite and
+    saturated flags (to EQUAL_TOL) over random states, orientations, all 16 contact masks
+    (lift-offs between consecutive calls), swing progress at 0, 1 and outside [0, 1], forces
+    beyond the torque limits, a NaN foothold on a swing leg, and the stance damping filter
+    (stance_damping_filter_s > 0, time running forward and one step back)."""
+    rng = np.random.default_rng(11)
+    masks = [np.array([(m >> leg) & 1 for leg in range(4)], dtype=bool) for m in range(16)]
+    seen_masks, lift_offs, scaled, nonfinite = set(), 0, 0, 0
+    for sequence in range(SEQUENCES):
+        gains = GAINS.with_values(
+            stance_damping_filter_s=(0.0, 0.05, 0.1)[sequence % 3],
+            stance_damping_no_slip=(1.0, 0.5, 0.0, 1.0)[sequence % 4],
+            swing_kp_cartesian_npm=tuple(rng.uniform(0.0, 600.0, 3)),
+            swing_kd_cartesian_nspm=tuple(rng.uniform(0.0, 12.0, 3)))
+        new = LegController(KIN, gains, 0.015, LIMITS)
+        reference = _PreRewriteLegController(KIN, gains, 0.015, LIMITS)
+        order = rng.permutation(16)
+        previous = np.ones(4, dtype=bool)
+        for call in range(CALLS_PER_SEQUENCE):
+            contact = masks[order[call]]
+            swing = np.flatnonzero(~contact)
+            nan_leg = swing[0] if call == 5 and len(swing) else None
+            x = _random_inputs(rng, contact, nan_leg)
+            t = 0.002 * call if call != 6 else 0.001     # call 6 steps back in time
+            a, b = new.update(t, x), reference.update(t, x)
+            for name in ('effort_nm', 'q_des_rad', 'qd_des_radps', 'kp', 'kd'):
+                got, want = getattr(a.command, name), getattr(b.command, name)
+                assert got.dtype == want.dtype and got.shape == want.shape, name
+                np.testing.assert_allclose(got, want, rtol=EQUAL_TOL, atol=EQUAL_TOL,
+                                           err_msg=f'{name} sequence {sequence} call {call}')
+            for name in ('nonfinite', 'saturated'):
+                got, want = getattr(a, name), getattr(b, name)
+                assert got.dtype == want.dtype and got.shape == want.shape, name
+                np.testing.assert_array_equal(got, want, err_msg=name)
+            assert np.all(np.isfinite(a.command.effort_nm))
+            seen_masks.add(int(order[call]))
+            lift_offs += int(np.sum(~contact & previous))
+            # a stance leg with a saturated joint had its torques scaled down together
+            scaled += int(np.sum(contact & b.saturated.reshape(4, 3).any(axis=1)))
+            nonfinite += int(b.nonfinite.sum())
+            previous = contact
+    # the cases the test claims to cover did occur (a NaN foothold height is not seen
+    # before mid-swing: the swing curve's apex takes the finite end's height)
+    assert len(seen_masks) == 16 and lift_offs > 50 and scaled > 20 and nonfinite >= 20, \
+        (len(seen_masks), lift_offs, scaled, nonfinite)
