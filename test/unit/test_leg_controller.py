@@ -316,8 +316,9 @@ def _random_inputs(rng, contact, nan_leg=None):
     forces = np.column_stack([rng.normal(0.0, 20.0, (4, 2)), rng.uniform(0.0, 120.0, 4)])
     forces *= rng.choice([1.0, 1.0, 8.0], size=(4, 1))      # some beyond the torque limits
     progress = rng.choice([0.0, 1.0, -0.2, 1.3, rng.uniform(), rng.uniform()], size=4)
-    return LegInputs(q, rng.normal(0.0, 3.0, 12), p, rng.normal(0.0, 0.6, 3), R,
-                     rng.normal(0.0, 1.0, 3), np.asarray(contact, dtype=bool), progress,
+    fast = rng.choice([1.0, 1.0, 1.0, 30.0])        # beyond the stance joint velocity bound
+    return LegInputs(q, rng.normal(0.0, 3.0, 12), p, fast * rng.normal(0.0, 0.6, 3), R,
+                     fast * rng.normal(0.0, 1.0, 3), np.asarray(contact, dtype=bool), progress,
                      rng.uniform(0.0, 0.4, 4), footholds, forces,
                      float(rng.uniform(0.02, 0.1)))
 
@@ -330,7 +331,7 @@ def test_update_equals_the_pre_rewrite_reference_on_random_inputs():
     (stance_damping_filter_s > 0, time running forward and one step back)."""
     rng = np.random.default_rng(11)
     masks = [np.array([(m >> leg) & 1 for leg in range(4)], dtype=bool) for m in range(16)]
-    seen_masks, lift_offs, scaled, nonfinite = set(), 0, 0, 0
+    seen_masks, lift_offs, scaled, nonfinite, bounded = set(), 0, 0, 0, 0
     for sequence in range(SEQUENCES):
         gains = GAINS.with_values(
             stance_damping_filter_s=(0.0, 0.05, 0.1)[sequence % 3],
@@ -363,8 +364,10 @@ def test_update_equals_the_pre_rewrite_reference_on_random_inputs():
             # a stance leg with a saturated joint had its torques scaled down together
             scaled += int(np.sum(contact & b.saturated.reshape(4, 3).any(axis=1)))
             nonfinite += int(b.nonfinite.sum())
+            bounded += int(np.sum(contact[:, None] & (np.abs(b.command.qd_des_radps.reshape(
+                4, 3)) == STANCE_QD_LIMIT_RADPS)))
             previous = contact
     # the cases the test claims to cover did occur (a NaN foothold height is not seen
     # before mid-swing: the swing curve's apex takes the finite end's height)
-    assert len(seen_masks) == 16 and lift_offs > 50 and scaled > 20 and nonfinite >= 20, \
-        (len(seen_masks), lift_offs, scaled, nonfinite)
+    assert len(seen_masks) == 16 and lift_offs > 50 and scaled > 20 and nonfinite >= 20 \
+        and bounded > 20, (len(seen_masks), lift_offs, scaled, nonfinite, bounded)
