@@ -250,11 +250,14 @@ class LegController:
             durations = np.asarray(x.swing_duration_s, dtype=float).tolist()
             progress = np.asarray(x.swing_progress, dtype=float).tolist()
             radius = self.foot_radius_m
-            p_d, v_d, _ = swing_samples(
-                [self._lift_off[leg] for leg in swing],
-                [[holds[leg][0] + 0.0, holds[leg][1] + 0.0, holds[leg][2] + radius]
-                 for leg in swing], x.swing_height_m,
-                [max(durations[leg], 1e-3) for leg in swing], [progress[leg] for leg in swing])
+            lifts, lands, durations_s, phases = [], [], [], []
+            for leg in swing:
+                hx, hy, hz = holds[leg]
+                lifts.append(self._lift_off[leg])
+                lands.append((hx + 0.0, hy + 0.0, hz + radius))
+                durations_s.append(max(durations[leg], 1e-3))
+                phases.append(progress[leg])
+            p_d, v_d, _ = swing_samples(lifts, lands, x.swing_height_m, durations_s, phases)
             (kx, ky, kz), (dx, dy, dz) = self._kp, self._kd
             targets, velocities = [], []
             for leg, (ax, ay, az), (ux, uy, uz) in zip(swing, p_d.tolist(), v_d.tolist()):
@@ -313,14 +316,16 @@ class LegController:
             else:
                 bad.append(False)
             l0, l1, l2 = limits[3 * leg:3 * leg + 3]
-            saturated += (abs(e0) > l0, abs(e1) > l1, abs(e2) > l2)
-            if contact[leg]:
-                ratio = max(abs(e0) / l0, abs(e1) / l1, abs(e2) / l2)
-                if ratio > 1.0:
-                    scale = 1.0 / ratio
-                    e0, e1, e2 = e0 * scale, e1 * scale, e2 * scale
-            effort_out += (min(max(e0, -l0), l0), min(max(e1, -l1), l1),
-                           min(max(e2, -l2), l2))
+            sat = (abs(e0) > l0, abs(e1) > l1, abs(e2) > l2)
+            saturated += sat
+            if True in sat:         # else |e| / limit <= 1: neither scaled nor clipped
+                if contact[leg]:
+                    ratio = max(abs(e0) / l0, abs(e1) / l1, abs(e2) / l2)
+                    if ratio > 1.0:
+                        scale = 1.0 / ratio
+                        e0, e1, e2 = e0 * scale, e1 * scale, e2 * scale
+                e0, e1, e2 = min(max(e0, -l0), l0), min(max(e1, -l1), l1), min(max(e2, -l2), l2)
+            effort_out += (e0, e1, e2)
             kp_out += (kp[leg],) * 3
             kd_out += (kd[leg],) * 3
         return LegOutput(
