@@ -25,6 +25,7 @@ joints, r = FK(q) and J = dFK/dq (body frame):
           PD at the backend's rate).
 The backend computes tau = clamp(effort + kp (q_des - q) + kd (qd_des - qd)).
 """
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -41,6 +42,12 @@ from .swing import swing_samples
 
 #: bound (rad/s) on a stance leg's no-slip joint velocity target (a stretched leg is singular)
 STANCE_QD_LIMIT_RADPS = 30.0
+
+
+# contact mask (4 bools) -> (stance legs, swing legs)
+_STANCE_SWING = {mask: (tuple(leg for leg in range(NUM_LEGS) if mask[leg]),
+                        tuple(leg for leg in range(NUM_LEGS) if not mask[leg]))
+                 for mask in itertools.product((False, True), repeat=NUM_LEGS)}
 
 
 @dataclass(frozen=True)
@@ -154,7 +161,7 @@ class LegController:
 
     def reset(self, t_s: float) -> None:
         self._lift_off = [[0.0, 0.0, 0.0] for _ in range(NUM_LEGS)]     # world (m), per leg
-        self._swinging = [False] * NUM_LEGS
+        self._swinging = ()         # the legs swinging at the last update
         self._filtered = None       # (t_s, v_world, w_body) of the stance damping's filter
 
     def _low_pass(self, t_s: float, v_world: list, w_body: list):
@@ -199,10 +206,9 @@ class LegController:
         px, py, pz = np.asarray(x.p_world, dtype=float).tolist()
         vx, vy, vz = np.asarray(x.v_world, dtype=float).tolist()
         wx, wy, wz = np.asarray(x.w_body, dtype=float).tolist()
-        contact = np.asarray(x.contact, dtype=bool).tolist()
+        contact = tuple(np.asarray(x.contact, dtype=bool).tolist())
         forces = np.asarray(x.forces_world, dtype=float).tolist()
-        stance = [leg for leg in range(NUM_LEGS) if contact[leg]]
-        swing = [leg for leg in range(NUM_LEGS) if not contact[leg]]
+        stance, swing = _STANCE_SWING[contact]
         # per leg (abad, pitch, knee); stance defaults: kp 0, kd stance_joint_kd, q_des = q
         effort = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         q_des = [q[0:3], q[3:6], q[6:9], q[9:12]]
@@ -238,12 +244,12 @@ class LegController:
                 solved_legs.append(leg)
         swinging = self._swinging
         for leg in swing:
-            if not swinging[leg]:        # lift-off: p + R r
+            if leg not in swinging:      # lift-off: p + R r
                 rx, ry, rz = feet[leg]
                 self._lift_off[leg] = [px + (R00 * rx + R01 * ry + R02 * rz),
                                        py + (R10 * rx + R11 * ry + R12 * rz),
                                        pz + (R20 * rx + R21 * ry + R22 * rz)]
-        self._swinging = [not c for c in contact]
+        self._swinging = swing
         if swing:
             qd = np.asarray(x.qd_radps, dtype=float).reshape(-1).tolist()
             holds = np.asarray(x.footholds_world, dtype=float).tolist()
@@ -287,12 +293,15 @@ class LegController:
             # the curve's joint velocity: the Jacobian at the target, not at the measurement
             J_des = self.kinematics.kinematics(q_des[0] + q_des[1] + q_des[2]
                                                + q_des[3])[1].tolist()
-            systems += [J_des[leg] for leg in swing]
+            for leg in swing:
+                systems.append(J_des[leg])
             rhs += velocities
             solved_legs += swing
         if systems:
             limit = STANCE_QD_LIMIT_RADPS
-            for leg, (e0, e1, e2) in zip(solved_legs, so3.solve3(systems, rhs).tolist()):
+            solution = so3.solve3_rows(systems, rhs)
+            for n, leg in enumerate(solved_legs):
+                e0, e1, e2 = solution[3 * n:3 * n + 3]
                 if contact[leg]:
                     e0, e1, e2 = no_slip * e0, no_slip * e1, no_slip * e2
                     qd_des[leg] = [min(max(e0, -limit), limit), min(max(e1, -limit), limit),

@@ -193,9 +193,16 @@ def solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with A x = b for a batch of 3x3 systems, A (k, 3, 3), b (k, 3), by Cramer's rule in
     plain floats (numpy's batched solve costs ~15 us for two systems). A singular system
     (|det| < 1e-12) gives x = 0."""
+    out = solve3_rows(np.asarray(A, dtype=float).tolist(), np.asarray(b, dtype=float).tolist())
+    return np.array(out).reshape(-1, 3)
+
+
+def solve3_rows(A: list, b: list) -> list:
+    """solve3 on plain floats: A k nested 3x3 row sequences, b k 3-sequences; returns the k
+    solutions flat (3 k floats). For callers that already hold floats (the leg controller:
+    numpy's conversions cost more than the arithmetic here)."""
     out = []
-    for ((a, b_, c), (d, e, f), (g, h, i)), (p, q, r) in zip(
-            np.asarray(A, dtype=float).tolist(), np.asarray(b, dtype=float).tolist()):
+    for ((a, b_, c), (d, e, f), (g, h, i)), (p, q, r) in zip(A, b):
         co0, co1, co2 = e * i - f * h, f * g - d * i, d * h - e * g
         det = a * co0 + b_ * co1 + c * co2
         if abs(det) < 1e-12:
@@ -204,4 +211,4 @@ def solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         out += ((p * co0 + q * (c * h - b_ * i) + r * (b_ * f - c * e)) / det,
                 (p * co1 + q * (a * i - c * g) + r * (c * d - a * f)) / det,
                 (p * co2 + q * (b_ * g - a * h) + r * (a * e - b_ * d)) / det)
-    return np.array(out).reshape(-1, 3)
+    return out
