@@ -340,20 +340,6 @@ class JointCodec:
                 return JointStateArrays(cdr.unpack_time(data, 4), q, qd, tau)
         return self._state_from_reader(data)
 
-    def _gains_command(self, fields):
-        """The command of a message in this stack's gains layout (joints in order, then
-        their gain entries) when every check of CommandLayout.command passes, else None
-        (the general path then raises the error that names the problem)."""
-        n = self.n
-        position, velocity, effort = fields
-        if not _all_finite(position) or not _all_finite(velocity) or \
-                not _all_finite(effort) or min(position[n:]) < 0.0 or \
-                min(velocity[n:]) < 0.0 or any(effort[n:]):
-            return None
-        return JointCommand(np.array(effort[:n]), np.array(position[:n]),
-                            np.array(velocity[:n]), np.array(position[n:]),
-                            np.array(velocity[n:]))
-
     def _state_from_reader(self, data: bytes) -> JointStateArrays:
         """The general case: any name order, empty efforts."""
         r = cdr.Reader(data)
@@ -387,11 +373,6 @@ class JointCodec:
         """(t_ns, JointCommand) in the joint order (core.joint_command's validation)."""
         if len(data) >= 16 and bytes(data[:2]) == cdr.HEADER[:2]:
             frame_len = cdr.string_length_at(data, 12)
-            fields = self._template(frame_len, 'gains').decode(data)
-            if fields is not None:
-                command = self._gains_command(fields)
-                if command is not None:
-                    return cdr.unpack_time(data, 4), command
             for kind, layout in (('gains', self._gain_layout), ('both', self._plain_layout),
                                  ('effort', self._plain_layout)):
                 fields = self._template(frame_len, kind).decode(data)
