@@ -1,11 +1,26 @@
 """Test harness: nodes in their own rclpy Context, bounded spin loops, topic recorders."""
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from srbmpc_ros.core.leg_kinematics import joint_names, nominal_joint_angles
+from srbmpc_ros.core.robot import load_robot
+from srbmpc_ros.nodes import conversions as cv
 from srbmpc_ros.nodes.node_base import RELIABLE
+
+#: a node's parameter override for realtime mode
+REALTIME = [Parameter('mode', Parameter.Type.STRING, 'realtime')]
+
+
+def standing_joints(t_ns, qd=None):
+    """panther's joint_states at its standing angles (qd: joint velocities, default 0)."""
+    q = nominal_joint_angles(load_robot('panther'))
+    return cv.joint_state_msg(t_ns, joint_names(), q, np.zeros(12) if qd is None else qd,
+                              np.zeros(12))
 
 
 class Harness:

@@ -1,37 +1,20 @@
 """mpc_node in realtime: a restarted estimator's new odom frame restarts the reference."""
-import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
 pytestmark = pytest.mark.ros
 
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.core.gait_schedule import sample_gait  # noqa: E402
-from srbmpc_ros.core.leg_kinematics import joint_names, nominal_joint_angles  # noqa: E402
-from srbmpc_ros.core.robot import load_robot  # noqa: E402
 from srbmpc_ros.nodes import conversions as cv  # noqa: E402
 from srbmpc_ros.nodes.mpc_node import MpcNode  # noqa: E402
 
-from ros_harness import Harness  # noqa: E402
+from ros_harness import REALTIME, standing_joints  # noqa: E402
 
-REALTIME = [Parameter('mode', Parameter.Type.STRING, 'realtime')]
-
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    yield h
-    h.close()
-
-
-def _joints(t_ns):
-    q = nominal_joint_angles(load_robot('panther'))
-    return cv.joint_state_msg(t_ns, joint_names(), q, np.zeros(12), np.zeros(12))
 
 
 def _odometry(t_ns, p):
@@ -57,7 +40,7 @@ def test_mpc_reference_restarts_from_an_estimator_that_comes_back_in_a_new_frame
         plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t_ns, 10_000_000,
                                                      60)))
         harness.spin_until(lambda: mpc.plans.latest == t_ns, 2.0)
-        joints.publish(_joints(t_ns))
+        joints.publish(standing_joints(t_ns))
         harness.spin_until(lambda: t_ns in mpc._joints, 2.0)
         odom.publish(_odometry(t_ns, (x_m, 0.0, 0.2)))
         assert harness.spin_until(lambda: any(cv.stamp_ns(m.header.stamp) == t_ns for m in

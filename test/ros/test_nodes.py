@@ -27,22 +27,14 @@ from srbmpc_ros.nodes.mpc_node import MpcNode  # noqa: E402
 from srbmpc_ros.nodes.sim_node import SimNode  # noqa: E402
 from srbmpc_ros.nodes.state_estimator_node import StateEstimatorNode  # noqa: E402
 
-from ros_harness import Harness  # noqa: E402
+from ros_harness import REALTIME, standing_joints  # noqa: E402
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 ROBOT = load_robot('panther')
 NAMES = joint_names()
-REALTIME = [Parameter('mode', Parameter.Type.STRING, 'realtime')]
 NODES = {'sim_node': SimNode, 'state_estimator_node': StateEstimatorNode,
          'gait_scheduler_node': GaitSchedulerNode, 'mpc_node': MpcNode,
          'leg_controller_node': LegControllerNode}
-
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    yield h
-    h.close()
 
 
 def _finite_msg(msg):
@@ -56,11 +48,6 @@ def _finite_msg(msg):
 
 def _odometry(t_ns, p=(0.0, 0.0, 0.2)):
     return cv.odometry_msg(t_ns, p, [0, 0, 0, 1.0], [0, 0, 0], [0, 0, 0])
-
-
-def _joints(t_ns, qd=None):
-    q = nominal_joint_angles(ROBOT)
-    return cv.joint_state_msg(t_ns, NAMES, q, np.zeros(12) if qd is None else qd, np.zeros(12))
 
 
 @pytest.mark.parametrize('name', sorted(NODES))
@@ -148,7 +135,7 @@ def test_stale_plan_makes_the_mpc_hold_a_safe_stance(harness):
     assert harness.wait_matched()
     plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), 0, 10_000_000, 60)))
     harness.spin_until(lambda: mpc.plans.messages, 2.0)
-    joints.publish(_joints(2_000_000_000))
+    joints.publish(standing_joints(2_000_000_000))
     harness.spin_until(lambda: mpc._joints, 2.0)
     odom.publish(_odometry(2_000_000_000))       # plan is 2 s old: stale
     assert harness.spin_until(lambda: harness.received['grf'])
@@ -170,7 +157,7 @@ def test_fresh_inputs_give_a_solved_mpc_tick(harness):
     assert harness.wait_matched()
     t = 1_000_000_000
     plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
-    joints.publish(_joints(t))
+    joints.publish(standing_joints(t))
     odom.publish(_odometry(t))
     assert harness.spin_until(lambda: harness.received['grf'])
     grf = cv.grf_from_msg(harness.received['grf'][0])
@@ -194,7 +181,7 @@ def test_silent_controller_makes_the_leg_controller_damp(harness):
     joints = harness.publisher(JointState, 'joint_states')
     assert harness.wait_matched()
     qd = np.linspace(-1.0, 1.0, 12)
-    joints.publish(_joints(5_000_000, qd))       # no estimate, plan or GRFs ever arrive
+    joints.publish(standing_joints(5_000_000, qd))       # no estimate, plan or GRFs ever arrive
     assert harness.spin_until(lambda: harness.received['joint_commands'])
     t_ns, command = cv.joint_command_from_msg(harness.received['joint_commands'][0], NAMES)
     assert t_ns == 5_000_000
@@ -291,7 +278,7 @@ def test_realtime_mpc_ticks_on_its_step_grid_despite_jittered_estimate_stamps(ha
     stamps = samples + rng.integers(-400_000, 400_001, samples.size)
     stamps[0] = 0
     for k, t_ns in enumerate(stamps):
-        mpc.on_joints(serialize_message(_joints(int(t_ns))))
+        mpc.on_joints(serialize_message(standing_joints(int(t_ns))))
         mpc.on_estimate(serialize_message(_odometry(int(t_ns))))
     assert harness.spin_until(lambda: len(harness.received['grf']) >= n_steps)
     ticks = np.array([cv.grf_from_msg(m).t_ns for m in harness.received['grf']])
@@ -326,7 +313,7 @@ def test_after_a_safe_period_the_legs_blend_back_to_the_controller(harness):
 
     def torque_at(t_ns):
         count = len(harness.received['joint_commands'])
-        legs.on_joints(serialize_message(_joints(t_ns)))
+        legs.on_joints(serialize_message(standing_joints(t_ns)))
         assert harness.spin_until(lambda: len(harness.received['joint_commands']) > count)
         stamp, command = cv.joint_command_from_msg(harness.received['joint_commands'][-1],
                                                    NAMES)

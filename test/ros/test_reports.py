@@ -10,7 +10,6 @@ pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
@@ -25,29 +24,16 @@ from srbmpc_ros.nodes import conversions as cv  # noqa: E402
 from srbmpc_ros.nodes.leg_controller_node import LegControllerNode  # noqa: E402
 from srbmpc_ros.nodes.mpc_node import MpcNode  # noqa: E402
 
-from ros_harness import Harness  # noqa: E402
+from ros_harness import REALTIME, standing_joints  # noqa: E402
 
 ROBOT = load_robot('panther')
 NAMES = joint_names()
-REALTIME = [Parameter('mode', Parameter.Type.STRING, 'realtime')]
 HEIGHT_M = 0.2
-
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    yield h
-    h.close()
 
 
 def _odometry(t_ns, yaw_rad=0.0):
     quat = [0.0, 0.0, math.sin(yaw_rad / 2.0), math.cos(yaw_rad / 2.0)]
     return cv.odometry_msg(t_ns, (0.0, 0.0, HEIGHT_M), quat, [0, 0, 0], [0, 0, 0])
-
-
-def _joints(t_ns):
-    q = nominal_joint_angles(ROBOT)
-    return cv.joint_state_msg(t_ns, NAMES, q, np.zeros(12), np.zeros(12))
 
 
 def _status(array):
@@ -73,7 +59,7 @@ def test_a_safe_stance_on_a_stale_estimate_is_reported_as_such(harness):
     assert harness.wait_matched()
     t = 1_000_000_000
     plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
-    joints.publish(_joints(t))
+    joints.publish(standing_joints(t))
     harness.spin_until(lambda: mpc.plans.messages and mpc._joints, 2.0)
     odom.publish(_odometry(t))
     assert harness.spin_until(lambda: _statuses_at(harness, t))
@@ -109,7 +95,7 @@ def test_a_tick_with_no_stance_foot_is_no_qp_counted_apart(harness):
     flight = ContactPlan(t, 'trot', 10_000_000, np.zeros((points, 4), bool),
                          np.zeros((points, 4)), np.full((points, 4), 0.3))
     plan.publish(cv.contact_plan_msg(flight))
-    joints.publish(_joints(t))
+    joints.publish(standing_joints(t))
     odom.publish(_odometry(t))
     assert harness.spin_until(lambda: _statuses_at(harness, t))
     status = _statuses_at(harness, t)[0]
@@ -147,7 +133,7 @@ def test_a_non_finite_leg_command_is_damped_and_counted(harness):
     odom.publish(_odometry(t, math.pi / 4.0))
     assert harness.spin_until(lambda: legs.plans.messages and legs.grfs.messages and
                               legs._estimates and legs._footholds)
-    joints.publish(_joints(t + 2_000_000))
+    joints.publish(standing_joints(t + 2_000_000))
     assert harness.spin_until(lambda: harness.received['joint_commands'])
     msg = harness.received['joint_commands'][0]
     assert all(math.isfinite(v) for v in (*msg.position, *msg.velocity, *msg.effort))
