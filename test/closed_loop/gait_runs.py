@@ -6,8 +6,7 @@ import numpy as np
 
 from srbmpc_ros.core.gait import load_gait
 from srbmpc_ros.core.robot import load_robot
-from srbmpc_ros.tools.run_data import fallen, ground_relative
-from srbmpc_ros.tools.stack_demo import Scenario, body_z_of, summary
+from srbmpc_ros.tools.stack_demo import Scenario, summary
 
 NOMINAL_HEIGHT_M = load_robot('panther').nominal_height_m
 SPEED_TOLERANCE = 0.10
@@ -27,24 +26,23 @@ def ramp(vx: float, start_s: float = 0.0):
 
 
 def judge(record) -> dict:
-    """No-fall figures over every ground-truth sample, the mean speed of the last 2 s and
-    the counters the tests check."""
+    """No-fall figures over every ground-truth sample (stack_demo.summary's, on the ground
+    under the body), the mean speed of the last 2 s and the counters the tests check."""
     t, p = record.t_s, record.p
-    height, tilt = ground_relative(p, body_z_of(record.rpy), record.slope_rad)
+    s = summary(record, NOMINAL_HEIGHT_M)
     last = t >= t[-1] - 2.0
     c = record.counters
     return {
         'sim_s': float(t[-1]), 'wall_s': round(record.wall_s, 1),
-        'min_height_m': float(height.min()), 'max_tilt_deg': float(tilt.max()),
-        'fell': bool(fallen(height, tilt, NOMINAL_HEIGHT_M).any()),
+        'min_height_m': s['height_above_ground_min_m'],
+        'max_tilt_deg': s['max_tilt_to_ground_deg'], 'fell': s['fell'],
         'mean_vx_last_2s_mps': float((p[last][-1, 0] - p[last][0, 0])
                                      / (t[last][-1] - t[last][0])),
-        'timeouts': sum(v.get('timeouts', 0) for v in c.values()),
+        'timeouts': s['timeouts'],
         'qp_failures': c['mpc_node'].get('qp_failures', 0),
         'recovery_stands': c['gait_scheduler_node'].get('recovery_stands', 0),
         'mpc_ticks': c['mpc_node'].get('ticks', 0),
-        'estimator_velocity_rms_mps': summary(record, NOMINAL_HEIGHT_M)[
-            'estimator_velocity_rms_mps'],
+        'estimator_velocity_rms_mps': s['estimator_velocity_rms_mps'],
     }
 
 
