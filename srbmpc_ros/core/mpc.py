@@ -111,6 +111,17 @@ class MpcOutput:
         """A QP was called and did not solve (the forces are a fallback)."""
         return self.status > 0
 
+    def force_horizon(self, horizon: int) -> np.ndarray:
+        """(horizon, 4, 3) GRFs N (world axes) over the horizon, as the grf topic carries
+        them: the prediction with step 0 the forces applied now, or the forces of now held
+        over the horizon when there is no finite prediction (a fallback, no QP)."""
+        predicted = self.predicted_forces
+        if predicted is not None and np.all(np.isfinite(predicted)):
+            forces = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
+            forces[0] = self.forces_world
+            return forces
+        return np.repeat(np.asarray(self.forces_world, float)[None], horizon, axis=0)
+
 
 def make_qp_backend(solver, n, horizon, A_mask, B_mask, P_mask, osqp_settings):
     """The QP workspace for a solver name. Every backend implements `solve_tick`."""

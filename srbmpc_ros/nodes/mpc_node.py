@@ -292,12 +292,7 @@ class MpcNode(StackNode):
             # odom frame again): the next good tick restarts the reference from it
             self._reset = False
         else:
-            predicted = out.mpc.predicted_forces
-            if predicted is not None and np.all(np.isfinite(predicted)):
-                forces = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
-                forces[0] = out.mpc.forces_world
-            else:
-                forces = np.repeat(out.mpc.forces_world[None], self.settings.horizon, axis=0)
+            forces = out.mpc.force_horizon(self.settings.horizon)
         # the tick's own step (a gait switch may have changed it)
         step_ns = self.step_ns
         data = cv.grf_bytes(cv.GrfPlan(t_ns, step_ns, forces))

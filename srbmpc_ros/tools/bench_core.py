@@ -132,12 +132,7 @@ def run_core(duration_s: float, vx: float = 0.3, robot_name: str = '') -> dict:
                     mpc_reset = True
                 out = mpc.update(t_ns / NS_PER_S, LocomotionInputs(
                     state, feet, command, plan, footholds, ground_plane.plane))
-                predicted = out.mpc.predicted_forces
-                if predicted is not None and np.all(np.isfinite(predicted)):
-                    grf = np.asarray(predicted, float).reshape(-1, 4, 3).copy()
-                    grf[0] = out.mpc.forces_world
-                else:
-                    grf = np.repeat(out.mpc.forces_world[None], mpc.settings.horizon, axis=0)
+                grf = out.mpc.force_horizon(mpc.settings.horizon)
                 grf_t = t_ns
                 mpc_due = t_ns + mpc_step_ns
             now = plan.at(t_ns)

@@ -15,6 +15,7 @@ RAMP_STEP_S = 0.1
 TICK_TOLERANCE = 0.02
 STANDING_SPEED_MPS = 0.02       # "standing": mean speed of the last 0.5 s below this
 ESTIMATOR_VELOCITY_RMS_MPS = 0.05
+ESTIMATOR_DRIFT_FRACTION = 0.05  # the estimate's final xy error, of the distance walked
 
 
 def ramp(vx: float, start_s: float = 0.0):
@@ -61,6 +62,16 @@ def assert_upright(s: dict) -> None:
     assert not s['fell'], s
     assert s['max_tilt_to_ground_deg'] < UPRIGHT_TILT_DEG, s
     assert s['height_above_ground_min_m'] > UPRIGHT_HEIGHT_FRACTION * s['nominal_height_m'], s
+
+
+def assert_trot_tracked(s: dict, vx: float = 0.3, drift: bool = True) -> None:
+    """The lock-step trot thresholds: mean speed within SPEED_TOLERANCE of vx, estimator
+    velocity RMS under ESTIMATOR_VELOCITY_RMS_MPS and (drift) its final xy error under
+    ESTIMATOR_DRIFT_FRACTION of the distance."""
+    assert abs(s['mean_vx_mps'] - vx) < SPEED_TOLERANCE * vx, s
+    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    if drift:
+        assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
 
 
 def assert_clean(s: dict) -> None:

@@ -18,12 +18,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 from srbmpc_ros.core.robot import load_robot  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
 
-from gait_runs import assert_upright  # noqa: E402
+from gait_runs import SPEED_TOLERANCE, assert_trot_tracked, assert_upright  # noqa: E402
 
-SPEED_TOLERANCE = 0.10
 YAW_RATE_TOLERANCE = 0.15
-ESTIMATOR_DRIFT_FRACTION = 0.05
-ESTIMATOR_VELOCITY_RMS_MPS = 0.05
 
 
 def _clean(s):
@@ -44,8 +41,7 @@ def test_trot_5s_tracks_the_command():
     _, s = _trot(duration_s=5.0)
     print(s)
     _clean(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s, drift=False)
 
 
 def test_lockstep_runs_are_deterministic():
@@ -62,9 +58,7 @@ def test_trot_20s_and_estimator_accuracy():
     record, s = _trot(duration_s=20.0)
     print(s)
     _clean(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s)
 
 
 @pytest.mark.slow
@@ -98,9 +92,7 @@ def test_mini_cheetah_trots_with_only_the_robot_changed():
     _, s = _trot(robot='mini_cheetah', duration_s=20.0)
     print(s)
     _clean(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s)
 
 
 def test_gait_switch_through_the_topics():

@@ -23,16 +23,13 @@ from srbmpc_ros.core.robot import load_robot  # noqa: E402
 from srbmpc_ros.core.gait import load_gait  # noqa: E402
 from srbmpc_ros.tools.stack_demo import Scenario, run_stack, summary  # noqa: E402
 
-from gait_runs import (assert_clean, assert_no_fall, assert_transitions_followed,  # noqa: E402
+from gait_runs import (SPEED_TOLERANCE, TICK_TOLERANCE, assert_clean, assert_no_fall,  # noqa: E402
+                       assert_transitions_followed, assert_trot_tracked,
                        assert_upright, judge, ramp, transitions_scenario)
 
-SPEED_TOLERANCE = 0.10
-ESTIMATOR_DRIFT_FRACTION = 0.05
-ESTIMATOR_VELOCITY_RMS_MPS = 0.05
 FACTOR = float(os.environ.get('SRBMPC_REALTIME_FACTOR', '0.05'))
 FACTOR_SLOW = float(os.environ.get('SRBMPC_REALTIME_FACTOR_SLOW', '0.1'))
 FACTOR_GAITS = float(os.environ.get('SRBMPC_REALTIME_FACTOR_GAITS', '0.05'))
-TICK_TOLERANCE = 0.02
 
 
 def _realtime_trot(duration_s, factor, vx=0.3):
@@ -48,8 +45,7 @@ def test_realtime_trot_short_run_walks_on_ground_truth():
     machine: no fall, forward at the commanded speed, estimates that track the truth."""
     record, s = _realtime_trot(2.0, FACTOR)
     assert_upright(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s, drift=False)
     sim = record.counters['sim_node']
     assert sim['steps'] >= 1990                     # paced: sim time advanced 2 s
     assert record.loop['samples'] > 900             # 500 Hz encoders, each published
@@ -59,9 +55,7 @@ def test_realtime_trot_short_run_walks_on_ground_truth():
 def test_realtime_trot_20s_meets_the_lockstep_thresholds():
     record, s = _realtime_trot(20.0, FACTOR_SLOW)
     assert_upright(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s)
 
 
 @pytest.mark.slow
@@ -74,9 +68,7 @@ def test_realtime_trot_20s_as_separate_processes():
     print({**s, 'factor': FACTOR_SLOW})
     assert len(record.counters) == 5, record.counters
     assert_upright(s)
-    assert abs(s['mean_vx_mps'] - 0.3) < SPEED_TOLERANCE * 0.3, s
-    assert s['estimator_final_xy_error_m'] < ESTIMATOR_DRIFT_FRACTION * s['distance_m'], s
-    assert s['estimator_velocity_rms_mps'] < ESTIMATOR_VELOCITY_RMS_MPS, s
+    assert_trot_tracked(s)
 
 
 @pytest.mark.slow

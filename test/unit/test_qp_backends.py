@@ -12,7 +12,7 @@ import scipy.linalg
 import scipy.optimize
 
 from srbmpc_ros.core.mpc import (STATUS_FALLBACK_REFERENCE, STATUS_FALLBACK_SHIFTED,
-                                 STATUS_SOLVED, MpcController)
+                                 STATUS_SOLVED, MpcController, MpcOutput)
 from srbmpc_ros.core.qp_problem import M, SparseMpcQp
 from srbmpc_ros.core.srb_dynamics import RigidBodyState
 from srbmpc_ros.tools.bench import (RebuiltOsqp, capture_qps, make_controller, mpc_inputs,
@@ -242,3 +242,21 @@ def test_a_horizon_entirely_in_flight_calls_no_qp_and_counts_it_apart(backend):
     out = controller.update(0.005, MpcInputs(state, feet, landing, ref))
     assert out.status == STATUS_SOLVED and out.iterations >= 0
     assert np.all(np.isfinite(out.predicted_forces))
+
+
+def test_the_grf_horizon_is_the_prediction_with_now_first_or_now_held():
+    """What the grf topic carries: the predicted forces with step 0 the applied ones; with no
+    finite prediction (a fallback, no QP) the applied forces held over the horizon."""
+    now = np.arange(12.0).reshape(4, 3)
+    predicted = np.full((5, 12), 7.0)
+    out = MpcOutput(now, 0, 0, 3, 0.1, 0.1, predicted_forces=predicted)
+    forces = out.force_horizon(5)
+    assert forces.shape == (5, 4, 3)
+    np.testing.assert_array_equal(forces[0], now)
+    np.testing.assert_array_equal(forces[1:], 7.0)
+    assert np.all(predicted == 7.0)                 # the output's arrays are not changed
+    predicted[2, 4] = np.nan
+    for out in (MpcOutput(now, 1, 0, 3, 0.1, 0.1, predicted_forces=predicted),
+                MpcOutput(now, -1, 0, 0, 0.0, 0.0)):
+        held = out.force_horizon(4)
+        assert held.shape == (4, 4, 3) and np.all(held == now[None])
