@@ -85,6 +85,11 @@ class DriveBackend:
         #: per bus, (time.time() just before, host clock t_s) of the last frames that the
         #: drives sample at (CiA 402 SYNC), oldest first
         self._sampled_at = {ch: collections.deque(maxlen=SAMPLE_MARKS) for ch in config.buses}
+        #: lock-step: the time of the write whose answers wait_feedback saw complete (the
+        #: frames the next read takes answer it); None outside lock-step, before the wait,
+        #: and for good once a wait missed an answer (a late one may then come any time)
+        self._waited_s: Optional[float] = None
+        self._sequenced = True
 
     # --- bus events ------------------------------------------------------------------------
     def _bus_event(self, channel: str, item) -> None:
@@ -116,7 +121,12 @@ class DriveBackend:
         """Host time t_s of the sampling frame (SYNC) that a received answer (bus.Received)
         answers: the last one sent on its bus before the answer's bus timestamp (the
         kernel's receive time, or the virtual bus's send time), whenever the receive
-        thread got to it; None without a bus timestamp or a SYNC before it."""
+        thread got to it; None without a bus timestamp or a SYNC before it. Lock-step, while
+        every wait_feedback has seen all answers: the write they answered (what the bus
+        timestamps say unless the wall clock steps; no comparison of two threads' wall-clock
+        readings decides a value there)."""
+        if self._waited_s is not None:
+            return self._waited_s
         if not item.bus_s:
             return None
         label = None
@@ -130,6 +140,7 @@ class DriveBackend:
         """Per bus: a transmit failure in N consecutive cycles is a bus fault. Records t_s as
         the time the drives' next answers sample (CiA 402 SYNC, MIT command)."""
         self._written_s = t_s
+        self._waited_s = None
         for channel, failed in self._tx_failed_cycle.items():
             self._tx_fail_streak[channel] = self._tx_fail_streak[channel] + 1 if failed else 0
             self._tx_failed_cycle[channel] = False
@@ -197,7 +208,10 @@ class DriveBackend:
             keys = [key for joint in self.config.joints_on(channel) if joint.name in wanted
                     for key in self.feedback_keys(joint)]
             if keys and not worker.wait_latest(keys, max(0.0, deadline - time.monotonic())):
+                self._sequenced, self._waited_s = False, None
                 return False
+        if wanted >= set(self.names) and self._sequenced:
+            self._waited_s = self._written_s
         return True
 
     def request_fault_reset(self) -> None:

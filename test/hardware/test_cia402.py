@@ -1,6 +1,8 @@
 """12 emulated CiA 402 drives on 4 virtual buses: bring-up, scaling, sign, gear, both ways,
 command gains, and the drives' own dead man when the host stops (on the test's time)."""
 import math
+import time
+import types
 
 import numpy as np
 import pytest
@@ -245,3 +247,30 @@ def test_compact_layout_velocity_spans_late_and_skipped_cycles(rig):
             assert error <= 1.5 * one_count, (gap, joint.name, sample.qd_radps[j])
             worst = max(worst, error)
     print(f'worst velocity error {worst:.4f} rad/s over late and skipped cycles')
+
+
+def test_lockstep_velocity_does_not_depend_on_the_wall_clock(rig, monkeypatch):
+    """Lock-step (every answer waited for): the host labels each answer with the SYNC it
+    waited for, not by comparing its SYNC marks with the bus timestamps on the wall clock
+    (time.time(), which a clock step moves): a step of the host's marks by 0.5 s, as
+    CLOCK_REALTIME stepped between a SYNC and its answers, leaves the differentiated
+    velocity as it was (it read 0 or a multiple of the speed when labels were wrong)."""
+    speeds = {name: 2.0 * (1 if k % 2 else -1) for k, name in enumerate(JOINT_NAMES)}
+    r = rig('cia402', edit=with_offsets('compact'),
+            motor_factory=lambda j: SimpleMotor(inertia_kgm2=1.0, friction_nms=0.0,
+                                                velocity_radps=speeds[j.name]))
+    r.step(20)
+    import srbmpc_ros.hardware.drive_backend as drive_backend
+    real_time = time.time
+
+    # the marks after the step: 0.5 s ahead of the bus timestamps
+    stepped = types.SimpleNamespace(time=lambda: real_time() + 0.5, monotonic=time.monotonic)
+    monkeypatch.setattr(drive_backend, 'time', stepped)
+    for _ in range(20):
+        r.step()
+        sample = r.hw.read()
+        for j, joint in enumerate(r.config.joints):
+            one_count = math.tau / (joint.counts_per_rev * joint.gear_ratio *
+                                    r.hw.backend.period_s)
+            assert sample.qd_radps[j] == pytest.approx(
+                joint.sign * speeds[joint.name] / joint.gear_ratio, abs=1.5 * one_count)
