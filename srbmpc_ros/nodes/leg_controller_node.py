@@ -35,7 +35,7 @@ from ..errors import ConfigError
 from ..resources import config_path
 from . import conversions as cv
 from . import parameters
-from .lockstep import PeriodicInput
+from .lockstep import PeriodicInput, arrived
 from .node_base import StackNode, run
 
 #: live-tunable gains: parameter name -> LegControllerGains field
@@ -151,8 +151,6 @@ class LegControllerNode(StackNode):
     def _ready(self, t: int) -> bool:
         """The inputs of step t are in, or a later one of each came (then t's was lost:
         producers publish in stamp order; the command uses the newest one up to t)."""
-        def arrived(table, stamp):
-            return stamp in table or (bool(table) and max(table) > stamp)
         if not arrived(self._estimates, t) or not self.plans.ready(t) or \
                 not self.grfs.ready(t):
             return False

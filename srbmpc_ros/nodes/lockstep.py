@@ -8,6 +8,12 @@ that must be strictly older, before t) has arrived. Pure Python (no rclpy).
 from typing import Dict, Optional
 
 
+def arrived(messages: dict, stamp: int) -> bool:
+    """Whether the message stamped `stamp` is in, or a later one came (then that one was
+    lost: a producer publishes in stamp order)."""
+    return stamp in messages or (bool(messages) and max(messages) > stamp)
+
+
 class PeriodicInput:
     """Messages of one periodic input by stamp (ns), with their periods (ns)."""
 

@@ -51,7 +51,7 @@ from ..errors import ConfigError
 from ..resources import config_path
 from . import conversions as cv
 from . import parameters
-from .lockstep import PeriodicInput
+from .lockstep import PeriodicInput, arrived
 from .node_base import StackNode, run
 
 
@@ -211,6 +211,8 @@ class MpcNode(StackNode):
         self._footholds[t_ns] = points
         if len(self._footholds) > 50:
             del self._footholds[min(self._footholds)]
+        if self.lockstep:
+            self.process()
 
     def on_joints(self, data: bytes) -> None:
         t_ns = cv.stamp_of(data)
@@ -245,9 +247,10 @@ class MpcNode(StackNode):
         while self._estimates:
             t = min(self._estimates)
             self.plans.start(t)
-            # the joint states of tick t, or a later sample (t's was lost)
-            joints_in = t in self._joints or (self._joints and max(self._joints) > t)
-            waiting = self.lockstep and (not joints_in or not self.plans.ready(t))
+            # the joint states of tick t (or a later sample: t's was lost), the plan due and
+            # the footholds that came with it (another topic: they may arrive after it)
+            waiting = self.lockstep and not (arrived(self._joints, t) and self.plans.ready(t)
+                                             and self._footholds_in(t))
             if waiting and not force:
                 return
             if waiting:
@@ -262,6 +265,13 @@ class MpcNode(StackNode):
                                if s >= self._next_tick - self._slack_ns}
             if self.lockstep:
                 self._joints = {s: v for s, v in self._joints.items() if s > t}
+
+    def _footholds_in(self, t: int) -> bool:
+        """Lock-step: the footholds of tick t's plan are in (or later ones came), or nothing
+        publishes footholds (then the tick uses the feet, counted in no_footholds)."""
+        plan = self.plans.at(t)
+        return (plan is None or arrived(self._footholds, plan.t_ns)
+                or not self.producer_present('footholds'))
 
     def _safe_forces(self) -> np.ndarray:
         forces = np.zeros((self.settings.horizon, 4, 3))

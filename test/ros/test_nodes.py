@@ -172,6 +172,33 @@ def test_fresh_inputs_give_a_solved_mpc_tick(harness):
     assert grf.forces_world[0, :, 2].sum() == pytest.approx(ROBOT.weight_n, rel=0.3)
 
 
+def test_lockstep_mpc_waits_for_the_footholds_of_its_plan(harness):
+    """Plan and footholds are two topics: in separate processes the footholds may come after
+    the plan. A lock-step tick waits for them (while something publishes footholds) rather
+    than ticking on the feet in their place (which run to run would depend on delivery)."""
+    mpc = harness.add(MpcNode(context=harness.context))
+    harness.record(JointTrajectory, 'grf')
+    odom = harness.publisher(Odometry, 'state_estimate')
+    joints = harness.publisher(JointState, 'joint_states')
+    plan = harness.publisher(JointTrajectory, 'contact_plan')
+    footholds = harness.publisher(PoseArray, 'footholds')
+    assert harness.wait_matched()
+    t = 1_000_000_000
+    plan.publish(cv.contact_plan_msg(sample_gait(load_gait('trot'), t, 10_000_000, 60)))
+    joints.publish(standing_joints(t))
+    odom.publish(_odometry(t))
+    # every input but the footholds is in: no tick (spinning longer only makes it surer)
+    assert harness.spin_until(lambda: mpc.plans.messages
+                              and (mpc._estimates or harness.received['grf']))
+    harness.spin_until(lambda: harness.received['grf'], timeout_s=0.3)
+    assert not harness.received['grf'] and mpc.counters.get('ticks', 0) == 0
+    feet = np.array([[0.2, -0.1, 0.0], [0.2, 0.1, 0.0], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+    footholds.publish(cv.footholds_msg(t, feet))
+    assert harness.spin_until(lambda: harness.received['grf'])
+    assert mpc.counters['ticks'] == 1 and mpc.counters.get('no_footholds', 0) == 0
+    assert cv.grf_from_msg(harness.received['grf'][0]).t_ns == t
+
+
 def test_silent_controller_makes_the_leg_controller_damp(harness):
     """Lock-step, no estimator, scheduler or MPC on the graph: the leg controller does not
     wait for inputs that cannot come, it damps the joints (applied by the backend)."""
