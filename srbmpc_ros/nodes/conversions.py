@@ -61,6 +61,7 @@ from ..core.state_estimator import ImuReading
 from ..errors import MessageError
 from ..core.contact_plan import ContactPlan
 from . import cdr
+from .trajectory_codec import TrajectoryCodec
 
 NS_PER_S = 1_000_000_000
 ODOM_FRAME = 'odom'
@@ -583,35 +584,33 @@ def odometry_from_msg(msg: Odometry) -> BodyState:
 
 
 # ---- contact plan -------------------------------------------------------------------------
-_LEG_NAMES = cdr.serialized_strings(LEGS)
 _LEG_KEY = cdr.strings_key_of(LEGS)
+
+
+#: positions = stance flags, velocities = swing progress, no accelerations, efforts = phase
+#: durations, 4 each (one per leg)
+_PLAN_CODEC = TrajectoryCodec(LEGS, (NUM_LEGS, NUM_LEGS, 0, NUM_LEGS))
 
 
 def contact_plan_bytes(plan: ContactPlan) -> bytes:
     _require_finite_out('contact plan', plan.progress, plan.duration_s)
-    w = cdr.Writer()
-    w.header(plan.t_ns, plan.gait)
-    w.raw(_LEG_NAMES)
-    points = plan.stance.shape[0]
-    w.u32(points)
-    stance = plan.stance.astype(float)
-    for k in range(points):
-        w.f64_seq(stance[k])
-        w.f64_seq(plan.progress[k])
-        w.u32(0)                              # accelerations: none
-        w.f64_seq(plan.duration_s[k])
-        w.time_ns(k * plan.step_ns)
-    return bytes(w)
+    values = np.concatenate([plan.stance.astype(float), plan.progress, plan.duration_s], axis=1)
+    return _PLAN_CODEC.encode(plan.t_ns, plan.gait, values, plan.step_ns)
 
 
-@decoded_once
-def contact_plan_from_bytes(data: bytes) -> ContactPlan:
+def _contact_plan_fields(data: bytes):
+    """(t_ns, gait, values (points, 3, 4): stance, progress, duration; time_from_start (ns)):
+    this stack's layout in one pass, any other sequentially."""
+    fields = _PLAN_CODEC.decode(data)
+    if fields is not None:
+        values, times = fields
+        r = cdr.Reader(data)
+        t_ns, gait = cdr.read_header(r)
+        return t_ns, gait, values.reshape(-1, 3, NUM_LEGS), times
     r = cdr.Reader(data)
     t_ns, gait = cdr.read_header(r)
     if r.strings_key() != _LEG_KEY:
         raise MessageError(f'contact plan joint_names must be {list(LEGS)}')
-    if not gait:
-        raise MessageError('contact plan names no gait (header.frame_id is empty)')
     points = r.u32()
     if not 2 <= points <= 10_000:
         raise MessageError(f'contact plan has {points} points, expected >= 2')
@@ -623,7 +622,17 @@ def contact_plan_from_bytes(data: bytes) -> ContactPlan:
     if any(row.size != NUM_LEGS for row in rows):
         raise MessageError(f'contact plan points must carry {NUM_LEGS} stance flags, '
                            f'progresses and durations')
-    values = np.concatenate(rows).reshape(points, 3, NUM_LEGS)
+    return t_ns, gait, np.concatenate(rows).reshape(points, 3, NUM_LEGS), times
+
+
+@decoded_once
+def contact_plan_from_bytes(data: bytes) -> ContactPlan:
+    t_ns, gait, values, times = _contact_plan_fields(data)
+    points = values.shape[0]
+    if not gait:
+        raise MessageError('contact plan names no gait (header.frame_id is empty)')
+    if not 2 <= points <= 10_000:
+        raise MessageError(f'contact plan has {points} points, expected >= 2')
     if not np.isfinite(values).all():
         raise MessageError('contact plan is not finite')
     flags, progress, duration = values[:, 0], values[:, 1], values[:, 2]
@@ -696,39 +705,38 @@ class GrfPlan:
         return self.t_ns + self.step_ns
 
 
-_GRF_NAMES = cdr.serialized_strings(GRF_NAMES)
 _GRF_KEY = cdr.strings_key_of(GRF_NAMES)
 
 
+#: efforts only: the 12 forces (per leg fx, fy, fz)
+_FORCES_CODEC = TrajectoryCodec(GRF_NAMES, (0, 0, 0, 3 * NUM_LEGS))
+
+
 def _force_points_bytes(t_ns: int, forces: np.ndarray, step_ns: int, frame_id: str) -> bytes:
-    w = cdr.Writer()
-    w.header(t_ns, frame_id)
-    w.raw(_GRF_NAMES)
-    w.u32(forces.shape[0])
-    for k, step in enumerate(forces):
-        w.u32(0)                              # positions
-        w.u32(0)                              # velocities
-        w.u32(0)                              # accelerations
-        w.f64_seq(step.reshape(-1))
-        w.time_ns(k * step_ns)
-    return bytes(w)
+    return _FORCES_CODEC.encode(t_ns, frame_id, forces.reshape(forces.shape[0], -1), step_ns)
 
 
 def _force_points_from_bytes(data: bytes, label: str):
-    r = cdr.Reader(data)
-    t_ns, _ = cdr.read_header(r)
-    if r.strings_key() != _GRF_KEY:
-        raise MessageError(f'{label} joint_names must be {list(GRF_NAMES)}')
-    points = r.u32()
-    if not 1 <= points <= 10_000:
-        raise MessageError(f'{label} has {points} points')
-    rows, times = [], np.empty(points, dtype=np.int64)
-    for k in range(points):
-        rows.append(r.f64_seqs(4)[3])
-        times[k] = r.time_ns()
-    if any(row.size != 3 * NUM_LEGS for row in rows):
-        raise MessageError(f'{label} points must carry {3 * NUM_LEGS} efforts')
-    forces = np.concatenate(rows).reshape(points, NUM_LEGS, 3)
+    fields = _FORCES_CODEC.decode(data)
+    if fields is not None:
+        values, times = fields
+        t_ns = cdr.unpack_time(data, 4)
+        forces = values.reshape(-1, NUM_LEGS, 3)
+    else:
+        r = cdr.Reader(data)
+        t_ns, _ = cdr.read_header(r)
+        if r.strings_key() != _GRF_KEY:
+            raise MessageError(f'{label} joint_names must be {list(GRF_NAMES)}')
+        points = r.u32()
+        if not 1 <= points <= 10_000:
+            raise MessageError(f'{label} has {points} points')
+        rows, times = [], np.empty(points, dtype=np.int64)
+        for k in range(points):
+            rows.append(r.f64_seqs(4)[3])
+            times[k] = r.time_ns()
+        if any(row.size != 3 * NUM_LEGS for row in rows):
+            raise MessageError(f'{label} points must carry {3 * NUM_LEGS} efforts')
+        forces = np.concatenate(rows).reshape(points, NUM_LEGS, 3)
     if not np.isfinite(forces).all():
         raise MessageError(f'{label} is not finite')
     return t_ns, forces, times

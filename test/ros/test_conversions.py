@@ -165,3 +165,85 @@ def test_joint_command_gains_travel_per_joint_and_are_validated():
         validate = cv.joint_command_msg(7, names, effort, q, qd, kp, kd)
         validate.velocity = []
         cv.joint_command_from_msg(validate, names)
+
+
+def _sequential_trajectory(t_ns, frame_id, names, points, step_ns):
+    """The field-by-field CDR of a JointTrajectory (the reference for the one-pass layout):
+    points = [(positions, velocities, accelerations, efforts), ...]."""
+    from srbmpc_ros.nodes import cdr
+    w = cdr.Writer()
+    w.header(t_ns, frame_id)
+    w.strings(names)
+    w.u32(len(points))
+    for k, sequences in enumerate(points):
+        for values in sequences:
+            w.f64_seq(np.asarray(values, dtype=float))
+        w.time_ns(k * step_ns)
+    return bytes(w)
+
+
+@pytest.mark.parametrize('gait', ['trot', 'bound', 'stand', 'pronk', 'gallop', 'crawl'])
+@pytest.mark.parametrize('points', [2, 7, 60])
+def test_contact_plan_layout_is_the_field_by_field_cdr_both_ways(gait, points):
+    """The one-pass plan encoding is byte for byte the sequential CDR (gait names of every
+    length shift the 8-byte alignment of the values), it decodes to the same plan, and a
+    plan serialized by rclpy (laid out differently) decodes the same through the reader."""
+    from rclpy.serialization import serialize_message
+    plan = sample_gait(load_gait(gait), 1_234_567_891, 10_000_000, points)
+    reference = _sequential_trajectory(
+        plan.t_ns, plan.gait, cv.LEGS,
+        [(plan.stance[k].astype(float), plan.progress[k], [], plan.duration_s[k])
+         for k in range(points)], plan.step_ns)
+    data = cv.contact_plan_bytes(plan)
+    assert data == reference
+    for encoded in (data, serialize_message(cv.contact_plan_msg(plan))):
+        back = cv.contact_plan_from_bytes.uncached(encoded)
+        assert (back.t_ns, back.gait, back.step_ns) == (plan.t_ns, plan.gait, plan.step_ns)
+        np.testing.assert_array_equal(back.stance, plan.stance)
+        np.testing.assert_array_equal(back.progress, plan.progress)
+        np.testing.assert_array_equal(back.duration_s, plan.duration_s)
+
+
+@pytest.mark.parametrize('frame_id', ['', 'odom', 'map', 'a_longer_frame'])
+def test_grf_layout_is_the_field_by_field_cdr_both_ways(frame_id):
+    from rclpy.serialization import serialize_message
+    rng = np.random.default_rng(3)
+    grf = cv.GrfPlan(2_000_000_000, 20_000_000, rng.normal(0, 50, (7, 4, 3)))
+    reference = _sequential_trajectory(grf.t_ns, frame_id, cv.GRF_NAMES,
+                                       [([], [], [], f.reshape(-1)) for f in grf.forces_world],
+                                       grf.step_ns)
+    assert cv.grf_bytes(grf, frame_id) == reference
+    for encoded in (reference, serialize_message(cv.grf_msg(grf, frame_id))):
+        back = cv.grf_from_bytes.uncached(encoded)
+        assert (back.t_ns, back.step_ns) == (grf.t_ns, grf.step_ns)
+        np.testing.assert_array_equal(back.forces_world, grf.forces_world)
+    t_ns, forces = cv.foot_forces_from_bytes(cv.foot_forces_bytes(5, grf.forces_world[0]))
+    assert t_ns == 5 and np.array_equal(forces, grf.forces_world[0])
+
+
+def test_malformed_trajectories_are_rejected_not_misread():
+    """A layout is only used when every count and name matches; otherwise the sequential
+    reader judges the message (a clear MessageError), also for absurd point counts."""
+    import struct
+    plan = sample_gait(load_gait('trot'), 1_000_000_000, 10_000_000, 10)
+    data = bytearray(cv.contact_plan_bytes(plan))
+    layout = cv._PLAN_CODEC.layout(len(plan.gait), 10)
+    at = layout.names_offset + len(layout.names.serialized)
+    at += (-(at - 4)) % 4                     # the point count, then the first stance count
+    assert struct.unpack_from('<I', data, at)[0] == 10
+    bad = bytearray(data)
+    struct.pack_into('<I', bad, at + 4, 3)  # point 0 claims 3 stance flags
+    assert cv._PLAN_CODEC.decode(bytes(bad)) is None
+    with pytest.raises(MessageError):
+        cv.contact_plan_from_bytes.uncached(bytes(bad))
+    for count in (0, 1, 2 ** 31):
+        bad = bytearray(data)
+        struct.pack_into('<I', bad, at, count)
+        with pytest.raises(MessageError):
+            cv.contact_plan_from_bytes.uncached(bytes(bad))
+    with pytest.raises(MessageError):
+        cv.contact_plan_from_bytes.uncached(bytes(data[:-9]))
+    bad = bytearray(data)
+    struct.pack_into('<d', bad, layout.size - 8 - 8, math.nan)   # the last duration
+    with pytest.raises(MessageError, match='not finite'):
+        cv.contact_plan_from_bytes.uncached(bytes(bad))
