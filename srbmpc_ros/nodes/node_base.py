@@ -2,6 +2,8 @@
 publishers, parameter declaration, counters, throttled rejection of bad messages,
 diagnostics, and a `run(node_class)` main for executables."""
 import inspect
+import os
+import signal
 import sys
 import time
 from typing import Callable, Optional, Sequence
@@ -262,12 +264,29 @@ def spin_until_shutdown(executor, nodes, context=None) -> None:
         pass
 
 
+#: Set by the tools that start node processes (tools/processes.Children): the node ends
+#: (SIGTERM) when the process that started it does, also when that one was killed outright
+#: (a benchmark or test stopped with SIGKILL leaves no node running on). Linux only.
+PARENT_PID_ENV = 'SRBMPC_PARENT_PID'
+
+
+def _end_with_parent() -> None:
+    parent = os.environ.get(PARENT_PID_ENV)
+    if not parent or not sys.platform.startswith('linux'):
+        return
+    import ctypes
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)      # PR_SET_PDEATHSIG
+    if os.getppid() != int(parent):          # it ended before the prctl
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def run(node_factory: Callable, args=None, executor: str = 'events') -> int:
     """main() of one node: init, build (a ConfigError stops it with a clear message), spin
     until Ctrl-C or SIGTERM, shut down. Returns the exit code."""
     rclpy.init(args=args)
     node = None
     try:
+        _end_with_parent()
         try:
             node = node_factory()
         except ConfigError as err:

@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
+from ..nodes.node_base import PARENT_PID_ENV
+
 #: the tree this package is in: node children start there, so that `python -m` (which puts
 #: the current folder first on sys.path) runs the same code as the caller
 TREE = Path(__file__).resolve().parents[2]
@@ -58,7 +60,10 @@ class Children:
         self.processes: List[subprocess.Popen] = []
 
     def start(self, command: Sequence[str], env: dict, cwd: Path = TREE) -> subprocess.Popen:
+        """Start a child; a node child ends when this process does (node_base.PARENT_PID_ENV:
+        the thread that calls start must live as long as the child should)."""
         log = tempfile.TemporaryFile()
+        env = {**env, PARENT_PID_ENV: str(os.getpid())}
         process = subprocess.Popen(list(command), env=env, cwd=str(cwd),
                                    stdout=subprocess.DEVNULL, stderr=log,
                                    start_new_session=True)
