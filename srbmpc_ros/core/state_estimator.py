@@ -26,6 +26,7 @@ import math
 from typing import Optional
 
 import numpy as np
+from scipy.linalg import lapack
 
 from ..errors import ConfigError, MessageError
 from . import so3
@@ -56,17 +57,16 @@ def _measurement_rows() -> tuple:
 
 
 _H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
-_DIAG3 = np.arange(3)
 
 
-def _contact_trust(contact) -> np.ndarray:
-    """(4,) contact clipped to [0, 1] (NaN stays NaN and raises: as np.clip, in plain
-    floats, which for 4 values costs a fifth of numpy's)."""
+def _contact_trust(contact) -> list:
+    """The 4 contact values clipped to [0, 1] as plain floats (NaN stays NaN and raises: as
+    np.clip, which for 4 values costs five times more)."""
     values = np.asarray(contact, dtype=float)
     if values.shape == (NUM_LEGS,):
         trust = [0.0 if c < 0.0 else 1.0 if c > 1.0 else c for c in values.tolist()]
         if all(map(math.isfinite, trust)):
-            return np.array(trust)
+            return trust
     raise MessageError(f'state estimator: contact must be finite with shape ({NUM_LEGS},),'
                        f' got {np.asarray(contact).tolist()}')
 
@@ -184,40 +184,37 @@ class StateEstimator:
         self._t_s = float(t_s)
         self._initial_p = None if p_world is None else np.asarray(p_world, dtype=float).copy()
         self._initial_v = np.zeros(3) if v_world is None else np.asarray(v_world, float).copy()
-        self._x = np.zeros(STATE_DIM)
+        # x and the per-leg inputs of the next predict are plain floats (18 and 12 values:
+        # numpy's per-call cost exceeds the arithmetic); P is numpy (18 x 18)
+        self._x = [0.0] * STATE_DIM
         self._P = np.eye(STATE_DIM)
-        self._rolling_world = np.zeros((NUM_LEGS, 3))
-        self._trust = np.ones(NUM_LEGS)
+        self._rolling_world = [0.0] * (3 * NUM_LEGS)
+        self._trust = [1.0] * NUM_LEGS
         self._last_a = np.zeros(3)
         self._initialised = False
-        s = self.settings
-        self._H = {}                     # stance legs passing the gate -> measurement rows
-        self._position_variances = np.full(3 * NUM_LEGS, s.foot_position_std_m ** 2)
-        self._process_noise = np.concatenate([
-            np.full(3, s.process_position_density ** 2),
-            np.full(3, s.process_accel_density ** 2), np.zeros(3 * NUM_LEGS)])
+        self._H = {}                     # stance legs passing the gate -> (H, H^T)
+        self._transition = {}            # dt -> A
 
     def set_settings(self, settings: EstimatorSettings) -> None:
         """Live-tunable noise: takes effect at the next predict/correct; the state and its
         covariance are kept."""
         self.settings = settings
-        self._position_variances = np.full(3 * NUM_LEGS, settings.foot_position_std_m ** 2)
-        self._process_noise[:3] = settings.process_position_density ** 2
-        self._process_noise[3:6] = settings.process_accel_density ** 2
 
-    def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: np.ndarray) -> None:
+    def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: list) -> None:
         s = self.settings
         if self._initial_p is not None:
             p = self._initial_p
         else:
-            stance = trust > 0.5
+            stance = np.array(trust) > 0.5
             relative = (feet_body @ R.T)[stance if stance.any() else slice(None)]
             height = s.ground_height_m + self.foot_radius_m - relative[:, 2].mean()
             p = np.array([0.0, 0.0, height])
-        self._x[_P] = p
-        self._x[_V] = self._initial_v
+        x = np.zeros(STATE_DIM)
+        x[_P] = p
+        x[_V] = self._initial_v
         for i in range(NUM_LEGS):
-            self._x[_foot(i)] = p + R @ feet_body[i]
+            x[_foot(i)] = p + R @ feet_body[i]
+        self._x = x.tolist()
         self._P = np.diag(np.concatenate([
             np.full(3, s.initial_position_std_m ** 2), np.full(3, s.initial_velocity_std_mps ** 2),
             np.full(3 * NUM_LEGS, s.initial_position_std_m ** 2 + s.foot_position_std_m ** 2)]))
@@ -285,7 +282,7 @@ class StateEstimator:
         qd = np.asarray(joint_qd, dtype=float)
         trust = _contact_trust(contact)
         for name, value, shape in (('joint_q', q, (NUM_JOINTS,)), ('joint_qd', qd, (NUM_JOINTS,))):
-            if value.shape != shape or not np.isfinite(value).all():
+            if value.shape != shape or not all(map(math.isfinite, value.tolist())):
                 raise MessageError(f'state estimator: {name} must be finite with shape {shape},'
                                    f' got {value.tolist()}')
         R = np.asarray(R_world_body, dtype=float)
@@ -294,79 +291,148 @@ class StateEstimator:
         if not self._initialised:
             self._initialise(R, feet_body, trust)
         self._trust = trust
-        relative_velocity = np.einsum('lij,lj->li', J, qd.reshape(NUM_LEGS, 3))
-        self._correct(R, w_body, feet_body, self._feet_velocity_body(q, qd, w_body, R,
-                                                                     relative_velocity), trust)
-        std = np.sqrt(np.diag(self._P))
+        relative, velocities = self._leg_measurements(R, w_body, q, qd, feet_body, J)
+        self._correct(relative, velocities, trust)
+        x = self._x
+        std = np.sqrt(self._P.diagonal()[:6])
         return StateEstimate(
-            t_s=self._t_s, p_world=self._x[_P].copy(), v_world=self._x[_V].copy(),
+            t_s=self._t_s, p_world=np.array(x[0:3]), v_world=np.array(x[3:6]),
             R_world_body=R, quat_xyzw=so3.quat_from_matrix(R), w_body=w_body.copy(),
-            feet_world=self._x[6:].reshape(NUM_LEGS, 3).copy(), position_std_m=std[_P],
+            feet_world=np.array(x[6:]).reshape(NUM_LEGS, 3), position_std_m=std[_P],
             velocity_std_mps=std[_V])
 
-    def _feet_velocity_body(self, q, qd, w_body, R, relative) -> np.ndarray:
-        """(4, 3) velocity of each foot-sphere centre relative to the body (body frame)
-        minus the velocity it has when rolling without slip on the ground (so a rolling
-        stance foot measures v like a fixed one): J qd - R^T (w_shank x r n_world)."""
-        lever_body = R[2] * self.foot_radius_m          # R^T (0, 0, r)
-        w_shank = w_body + self.kinematics.shank_angular_velocities(q, qd)
-        rolling_body = w_shank @ so3.hat(lever_body)    # rows: w_shank_i x lever
-        self._rolling_world = rolling_body @ R.T
-        return relative - rolling_body
+    def _leg_measurements(self, R, w_body, q, qd, feet_body, J):
+        """Per leg i, in plain floats (r_i the foot centre, body frame; u_i = J_i qd_i its
+        velocity relative to the body; w_i = w + the shank's rate relative to the body;
+        l = R^T (0, 0, foot_radius)):
+            relative (12 floats): R r_i, the measurement of feet_i - p;
+            velocities (4 x 3): -R (w x r_i + u_i - w_i x l), the no-slip measurement of v
+                (a stance foot rolling with w_i x l on its sphere measures v like a fixed
+                one);
+        and keeps R (w_i x l) (12 floats), the rolling velocity of each foot centre in the
+        world, for the next predict."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+        wx, wy, wz = w_body.tolist()
+        radius = self.foot_radius_m
+        lx, ly, lz = r20 * radius, r21 * radius, r22 * radius
+        shank = self.kinematics.shank_angular_velocities(q, qd).tolist()
+        qd = qd.tolist()
+        relative, velocities, rolling_world = [], [], []
+        for i, ((x, y, z), ((j00, j01, j02), (j10, j11, j12), (j20, j21, j22)),
+                (sx, sy, sz)) in enumerate(zip(feet_body.tolist(), J.tolist(), shank)):
+            q0, q1, q2 = qd[3 * i:3 * i + 3]
+            ax, ay, az = wx + sx, wy + sy, wz + sz                  # w_i
+            rx, ry, rz = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx   # w_i x l
+            # b = w x r_i + J_i qd_i - w_i x l (body frame)
+            bx = wy * z - wz * y + (j00 * q0 + j01 * q1 + j02 * q2) - rx
+            by = wz * x - wx * z + (j10 * q0 + j11 * q1 + j12 * q2) - ry
+            bz = wx * y - wy * x + (j20 * q0 + j21 * q1 + j22 * q2) - rz
+            relative += (r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z,
+                         r20 * x + r21 * y + r22 * z)
+            velocities.append((-(r00 * bx + r01 * by + r02 * bz),
+                               -(r10 * bx + r11 * by + r12 * bz),
+                               -(r20 * bx + r21 * by + r22 * bz)))
+            rolling_world += (r00 * rx + r01 * ry + r02 * rz, r10 * rx + r11 * ry + r12 * rz,
+                              r20 * rx + r21 * ry + r22 * rz)
+        self._rolling_world = rolling_world
+        return relative, velocities
 
-    def _predict(self, dt: float, a_world: np.ndarray, trust: np.ndarray) -> None:
+    def _predict(self, dt: float, a_world: np.ndarray, trust: list) -> None:
+        """x: p += v dt + a dt^2 / 2, v += a dt, feet_i += c_i u_i dt (u_i the last
+        correction's rolling velocity, c_i the trust) in plain floats. P <- A P A^T + Q dt
+        with A = I + dt E (E maps v into p; A cached per dt), then the diagonal Q dt (module
+        docstring)."""
         s = self.settings
         self._last_a = a_world
-        x, P = self._x, self._P
-        x[_P] += dt * x[_V] + 0.5 * dt ** 2 * a_world
-        x[_V] += dt * a_world
-        # A stance foot's sphere centre rolls with the shank (last correction's rate).
-        x[6:] += dt * (trust[:, None] * self._rolling_world).reshape(-1)
-        # P <- A P A^T with A = I + dt E (E maps v into p): two block updates
-        P[_P, :] += dt * P[_V, :]
-        P[:, _P] += dt * P[:, _V]
-        noise = self._process_noise
+        ax, ay, az = a_world.tolist()
+        x = self._x
+        half_dt2 = 0.5 * dt ** 2
+        x[0:6] = (x[0] + (dt * x[3] + half_dt2 * ax), x[1] + (dt * x[4] + half_dt2 * ay),
+                  x[2] + (dt * x[5] + half_dt2 * az), x[3] + dt * ax, x[4] + dt * ay,
+                  x[5] + dt * az)
+        x[6:] = [f + dt * (trust[k // 3] * u)
+                 for k, (f, u) in enumerate(zip(x[6:], self._rolling_world))]
+        A = self._transition.get(dt)
+        if A is None:
+            if len(self._transition) > 8:          # realtime: a new dt at every sample
+                self._transition.clear()
+            A = self._transition[dt] = np.eye(STATE_DIM)
+            A[_P, _V] = dt * np.eye(3)
+        P = self._P = A @ self._P @ A.T
         stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
-        noise[6:] = [c * stance + (1.0 - c) * swing for c in trust.tolist() for _ in range(3)]
-        P.flat[::STATE_DIM + 1] += dt * noise                  # the diagonal
+        position = dt * s.process_position_density ** 2
+        velocity = dt * s.process_accel_density ** 2
+        diagonal = P.ravel()[::STATE_DIM + 1]           # a view: P is C-contiguous
+        diagonal += [position] * 3 + [velocity] * 3 + [
+            dt * (c * stance + (1.0 - c) * swing) for c in trust for _ in range(3)]
 
-    def _correct(self, R, w_body, feet_body, feet_velocity_body, trust) -> None:
+    def _correct(self, relative: list, velocities: list, trust: list) -> None:
+        """The KF update with the rows of H (z = H x + noise): feet_i - p = relative_i (all
+        legs, variance foot_position_std^2), v = velocities_i and feet_i,z = ground + radius
+        (the stance legs passing the gate, variances foot_velocity_std^2 / c_i and
+        foot_height_std^2 / c_i). H, a selection/difference matrix, is cached per set of
+        legs; K^T = S^-1 H P with S = H P H^T + diag(variances) (one Cholesky solve, LU if
+        S is not numerically positive definite); x += K (z - H x); P <- sym(P - K H P)."""
         s = self.settings
-        # v = -R (w x r_i + J_i qd_i) per leg (rows)
-        velocities = -(feet_body @ so3.hat(w_body).T + feet_velocity_body) @ R.T
         legs = self._stance_legs_passing_the_gate(velocities, trust)
-        key = tuple(legs.tolist())
-        H = self._H.get(key)
-        if H is None:
-            H = self._H[key] = np.vstack([_H_RELATIVE] + [_H_VELOCITY] * len(legs)
-                                         + [_H_HEIGHT[legs]])
-        values = np.concatenate([(feet_body @ R.T).reshape(-1), velocities[legs].reshape(-1),
-                                 np.full(len(legs), s.ground_height_m + self.foot_radius_m)])
-        variances = np.concatenate([self._position_variances,
-                                    np.repeat(s.foot_velocity_std_mps ** 2 / trust[legs], 3),
-                                    s.foot_height_std_m ** 2 / trust[legs]])
-        innovation = values - H @ self._x
-        PHt = self._P @ H.T
+        key = tuple(legs)
+        cached = self._H.get(key)
+        if cached is None:
+            H = np.vstack([_H_RELATIVE] + [_H_VELOCITY] * len(legs) + [_H_HEIGHT[legs]])
+            cached = self._H[key] = (H, np.ascontiguousarray(H.T))
+        H, HT = cached
+        x = self._x
+        px, py, pz, vx, vy, vz = x[0:6]
+        feet = x[6:]
+        innovation = [relative[k] - (feet[k] - (px, py, pz)[k % 3]) for k in range(12)]
+        height = s.ground_height_m + self.foot_radius_m
+        for i in legs:
+            ux, uy, uz = velocities[i]
+            innovation += (ux - vx, uy - vy, uz - vz)
+        innovation += [height - feet[3 * i + 2] for i in legs]
+        velocity_variance, height_variance = s.foot_velocity_std_mps ** 2, \
+            s.foot_height_std_m ** 2
+        variances = [s.foot_position_std_m ** 2] * (3 * NUM_LEGS)
+        for i in legs:
+            variances += [velocity_variance / trust[i]] * 3
+        variances += [height_variance / trust[i] for i in legs]
+        PHt = self._P @ HT
         S = H @ PHt
         S.flat[::S.shape[0] + 1] += variances
-        K = np.linalg.solve(S, PHt.T).T
-        self._x += K @ innovation
-        P = self._P - K @ PHt.T
-        self._P = 0.5 * (P + P.T)
+        HP = PHt.T
+        _, Kt, info = lapack.dposv(S, HP)
+        if info != 0:
+            _, _, Kt, info = lapack.dgesv(S, HP)
+            if info != 0:
+                raise np.linalg.LinAlgError('state estimator: singular innovation covariance')
+        self._x = [a + b for a, b in zip(x, (np.array(innovation) @ Kt).tolist())]
+        P = self._P - PHt @ Kt
+        P += P.T
+        P *= 0.5
+        self._P = P
 
-    def _stance_legs_passing_the_gate(self, velocities, trust) -> np.ndarray:
-        """Stance legs (trust > 0) whose no-slip velocity measurement is consistent with the
-        prediction (squared Mahalanobis distance below velocity_gate_chi2): a foot that the
-        plan says is down but that still moves (late touch-down, early lift-off, slip) is
-        left out. The gate cannot lock the filter out: while no leg passes, the velocity
-        covariance grows with the process noise and widens it."""
+    def _stance_legs_passing_the_gate(self, velocities: list, trust: list) -> list:
+        """Stance legs (trust > 0) whose no-slip velocity measurement u_i is consistent with
+        the prediction: (u_i - v)^T (P_vv + foot_velocity_std^2 / c_i I)^-1 (u_i - v) (the
+        squared Mahalanobis distance) <= velocity_gate_chi2, in plain floats (3x3 solves by
+        Cramer's rule). A foot that the plan says is down but that still moves (late
+        touch-down, early lift-off, slip) is left out. The gate cannot lock the filter out:
+        while no leg passes, the velocity covariance grows with the process noise and
+        widens it."""
         s = self.settings
-        candidates = [i for i, c in enumerate(trust.tolist()) if c > 0.0]
+        candidates = [i for i, c in enumerate(trust) if c > 0.0]
         if not candidates:
-            return np.zeros(0, dtype=int)
-        d = velocities[candidates] - self._x[_V]                              # (k, 3)
-        P_vv = self._P[_V, _V]
-        S = np.repeat(P_vv[None], len(candidates), axis=0)
-        S[:, _DIAG3, _DIAG3] += (s.foot_velocity_std_mps ** 2 / trust[candidates])[:, None]
-        distance = np.einsum('ki,ki->k', d, so3.solve3(S, d))
-        return np.array(candidates)[distance <= s.velocity_gate_chi2]
+            return []
+        vx, vy, vz = self._x[3:6]
+        (a, b, c), (d, e, f), (g, h, k) = self._P[_V, _V].tolist()
+        variance = s.foot_velocity_std_mps ** 2
+        systems, differences = [], []
+        for i in candidates:
+            n = variance / trust[i]
+            systems.append(((a + n, b, c), (d, e + n, f), (g, h, k + n)))
+            ux, uy, uz = velocities[i]
+            differences.append((ux - vx, uy - vy, uz - vz))
+        solutions = so3.solve3_rows(systems, differences)
+        return [i for j, (i, (dx, dy, dz)) in enumerate(zip(candidates, differences))
+                if dx * solutions[3 * j] + dy * solutions[3 * j + 1] + dz * solutions[3 * j + 2]
+                <= s.velocity_gate_chi2]
