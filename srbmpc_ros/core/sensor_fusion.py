@@ -63,7 +63,7 @@ class SensorFusion:
 
     def reset(self, t_s: float) -> None:
         self.estimator.reset(t_s)
-        self._imu: List[tuple] = []             # (t_s, reading) sorted by stamp
+        self._imu: List[tuple] = []             # (t_s, reading, a_world) sorted by stamp
         self._last_joint_t: Optional[float] = None
         self._newest_imu_t: Optional[float] = None
         self._waiting: Optional[tuple] = None   # realtime: (tag, t_s, q, qd, contact)
@@ -80,14 +80,15 @@ class SensorFusion:
         if self.estimator.initialised and t <= self.estimator.t_s:
             self.counters['late_imu'] += 1
             return
-        if any(t == stamp for stamp, _ in self._imu):
+        if any(t == item[0] for item in self._imu):
             self.counters['duplicate_imu'] += 1
             return
         if self._newest_imu_t is not None and t > self._newest_imu_t:
             if t - self._newest_imu_t > 1.5 * s.imu_period_s:
                 self.counters['imu_gaps'] += 1
         self._newest_imu_t = t if self._newest_imu_t is None else max(t, self._newest_imu_t)
-        insort(self._imu, (t, reading), key=lambda item: item[0])
+        insort(self._imu, (t, reading, _acceleration(reading, self.estimator)),
+               key=lambda item: item[0])
         if len(self._imu) > s.buffer:
             del self._imu[0]
             self.counters['imu_overflow'] += 1
@@ -144,12 +145,11 @@ class SensorFusion:
             return None
         estimator = self.estimator
         # propagate on the IMU samples up to t, then to t with the next (or last) sample
-        for stamp, reading in before:
+        for stamp, _, a_world in before:
             if estimator.initialised and stamp > estimator.t_s:
-                estimator.predict(stamp, _acceleration(reading, estimator), contact)
+                estimator.predict(stamp, a_world, contact)
         if estimator.initialised and t > estimator.t_s:
-            reading = after[0][1] if after else before[-1][1]
-            estimator.predict(t, _acceleration(reading, estimator), contact)
+            estimator.predict(t, after[0][2] if after else before[-1][2], contact)
         R, w_body = _attitude_at(t, before[-1] if before else None, after[0] if after else None)
         estimate = estimator.correct(t, R, w_body, q_rad, qd_radps, contact)
         self._last_joint_t = t
@@ -169,11 +169,13 @@ def _attitude_at(t: float, before, after):
     """(R_world_body, w_body) at t from the samples around it: interpolated (geodesic for
     R, linear for the rate) between them, the nearest when only one side exists."""
     if before is None or after is None or before[0] == t:
-        stamp, reading = before if before is not None else after
+        reading = (before if before is not None else after)[1]
         return reading.R_world_body, np.asarray(reading.w_body_radps, dtype=float)
-    (t0, r0), (t1, r1) = before, after
+    (t0, r0, _), (t1, r1, _) = before, after
     u = (t - t0) / (t1 - t0)
     R0, R1 = r0.R_world_body, r1.R_world_body
     R = R0 @ so3.exp(u * so3.log(R0.T @ R1))
-    w = (1.0 - u) * np.asarray(r0.w_body_radps) + u * np.asarray(r1.w_body_radps)
+    # (1 - u) w0 + u w1 in plain floats (three numpy calls cost more on 3 values)
+    w = np.array([(1.0 - u) * a + u * b for a, b in zip(np.asarray(r0.w_body_radps).tolist(),
+                                                         np.asarray(r1.w_body_radps).tolist())])
     return R, w

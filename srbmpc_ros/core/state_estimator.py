@@ -194,11 +194,13 @@ class StateEstimator:
         self._initialised = False
         self._H = {}                     # stance legs passing the gate -> (H, H^T)
         self._transition = {}            # dt -> A
+        self._noise = {}                 # (dt, trust) -> diagonal of Q dt
 
     def set_settings(self, settings: EstimatorSettings) -> None:
         """Live-tunable noise: takes effect at the next predict/correct; the state and its
         covariance are kept."""
         self.settings = settings
+        self._noise = {}
 
     def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: list) -> None:
         s = self.settings
@@ -293,12 +295,12 @@ class StateEstimator:
         self._trust = trust
         relative, velocities = self._leg_measurements(R, w_body, q, qd, feet_body, J)
         self._correct(relative, velocities, trust)
-        x = self._x
+        x = np.array(self._x)           # a new array: the estimate's fields are views of it
         std = np.sqrt(self._P.diagonal()[:6])
         return StateEstimate(
-            t_s=self._t_s, p_world=np.array(x[0:3]), v_world=np.array(x[3:6]),
-            R_world_body=R, quat_xyzw=so3.quat_from_matrix(R), w_body=w_body.copy(),
-            feet_world=np.array(x[6:]).reshape(NUM_LEGS, 3), position_std_m=std[_P],
+            t_s=self._t_s, p_world=x[_P], v_world=x[_V], R_world_body=R,
+            quat_xyzw=so3.quat_from_matrix(R), w_body=w_body.copy(),
+            feet_world=x[6:].reshape(NUM_LEGS, 3), position_std_m=std[_P],
             velocity_std_mps=std[_V])
 
     def _leg_measurements(self, R, w_body, q, qd, feet_body, J):
@@ -340,8 +342,8 @@ class StateEstimator:
     def _predict(self, dt: float, a_world: np.ndarray, trust: list) -> None:
         """x: p += v dt + a dt^2 / 2, v += a dt, feet_i += c_i u_i dt (u_i the last
         correction's rolling velocity, c_i the trust) in plain floats. P <- A P A^T + Q dt
-        with A = I + dt E (E maps v into p; A cached per dt), then the diagonal Q dt (module
-        docstring)."""
+        with A = I + dt E (E maps v into p), then the diagonal Q dt (module docstring); A
+        cached per dt, Q dt per (dt, trust)."""
         s = self.settings
         self._last_a = a_world
         ax, ay, az = a_world.tolist()
@@ -358,13 +360,19 @@ class StateEstimator:
                 self._transition.clear()
             A = self._transition[dt] = np.eye(STATE_DIM)
             A[_P, _V] = dt * np.eye(3)
+        key = (dt, *trust)
+        noise = self._noise.get(key)
+        if noise is None:
+            if len(self._noise) > 8:
+                self._noise.clear()
+            stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
+            position = dt * s.process_position_density ** 2
+            velocity = dt * s.process_accel_density ** 2
+            noise = self._noise[key] = np.array([position] * 3 + [velocity] * 3 + [
+                dt * (c * stance + (1.0 - c) * swing) for c in trust for _ in range(3)])
         P = self._P = A @ self._P @ A.T
-        stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
-        position = dt * s.process_position_density ** 2
-        velocity = dt * s.process_accel_density ** 2
         diagonal = P.ravel()[::STATE_DIM + 1]           # a view: P is C-contiguous
-        diagonal += [position] * 3 + [velocity] * 3 + [
-            dt * (c * stance + (1.0 - c) * swing) for c in trust for _ in range(3)]
+        diagonal += noise
 
     def _correct(self, relative: list, velocities: list, trust: list) -> None:
         """The KF update with the rows of H (z = H x + noise): feet_i - p = relative_i (all
@@ -398,7 +406,8 @@ class StateEstimator:
         variances += [height_variance / trust[i] for i in legs]
         PHt = self._P @ HT
         S = H @ PHt
-        S.flat[::S.shape[0] + 1] += variances
+        diagonal = S.ravel()[::S.shape[0] + 1]          # a view: S is C-contiguous
+        diagonal += variances
         HP = PHt.T
         _, Kt, info = lapack.dposv(S, HP)
         if info != 0:
@@ -407,7 +416,7 @@ class StateEstimator:
                 raise np.linalg.LinAlgError('state estimator: singular innovation covariance')
         self._x = [a + b for a, b in zip(x, (np.array(innovation) @ Kt).tolist())]
         P = self._P - PHt @ Kt
-        P += P.T
+        P = P + P.T                     # not += P.T: numpy would copy the overlapping P.T
         P *= 0.5
         self._P = P
 
