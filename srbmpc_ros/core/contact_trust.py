@@ -36,9 +36,9 @@ class ContactTrust:
 
     def update(self, t_s: float, state: ContactState) -> np.ndarray:
         """The trust of each leg at t_s (s, non-decreasing) from the plan's contact there."""
-        contact = [bool(c) for c in state.contact]
+        contact = np.asarray(state.contact, dtype=bool).tolist()      # plain bools, floats:
         left = [math.inf] * NUM_LEGS if state.stance_left_s is None else \
-            [float(x) for x in state.stance_left_s]
+            np.asarray(state.stance_left_s, dtype=float).tolist()     # not numpy scalars
         trust = []
         for i in range(NUM_LEGS):
             if contact[i] and not self._stance[i]:

@@ -57,6 +57,9 @@ def _measurement_rows() -> tuple:
 
 
 _H_RELATIVE, _H_VELOCITY, _H_HEIGHT = _measurement_rows()
+_IDENTITY = np.eye(STATE_DIM)
+_PV_ENTRIES = np.array([STATE_DIM * j + 3 + j for j in range(3)]        # flat P[p_j, v_j]
+                       + [STATE_DIM * (3 + j) + j for j in range(3)])     # and P[v_j, p_j]
 
 
 def _contact_trust(contact) -> list:
@@ -193,14 +196,12 @@ class StateEstimator:
         self._last_a = np.zeros(3)
         self._initialised = False
         self._H = {}                     # stance legs passing the gate -> (H, H^T)
-        self._transition = {}            # dt -> A
-        self._noise = {}                 # (dt, trust) -> diagonal of Q dt
+        self._pending = None             # predicts not yet applied to P: (T, N)
 
     def set_settings(self, settings: EstimatorSettings) -> None:
         """Live-tunable noise: takes effect at the next predict/correct; the state and its
         covariance are kept."""
         self.settings = settings
-        self._noise = {}
 
     def _initialise(self, R: np.ndarray, feet_body: np.ndarray, trust: list) -> None:
         s = self.settings
@@ -341,9 +342,8 @@ class StateEstimator:
 
     def _predict(self, dt: float, a_world: np.ndarray, trust: list) -> None:
         """x: p += v dt + a dt^2 / 2, v += a dt, feet_i += c_i u_i dt (u_i the last
-        correction's rolling velocity, c_i the trust) in plain floats. P <- A P A^T + Q dt
-        with A = I + dt E (E maps v into p), then the diagonal Q dt (module docstring); A
-        cached per dt, Q dt per (dt, trust)."""
+        correction's rolling velocity, c_i the trust) in plain floats; P: see
+        _propagate_covariance."""
         s = self.settings
         self._last_a = a_world
         ax, ay, az = a_world.tolist()
@@ -354,25 +354,35 @@ class StateEstimator:
                   x[5] + dt * az)
         x[6:] = [f + dt * (trust[k // 3] * u)
                  for k, (f, u) in enumerate(zip(x[6:], self._rolling_world))]
-        A = self._transition.get(dt)
-        if A is None:
-            if len(self._transition) > 8:          # realtime: a new dt at every sample
-                self._transition.clear()
-            A = self._transition[dt] = np.eye(STATE_DIM)
-            A[_P, _V] = dt * np.eye(3)
-        key = (dt, *trust)
-        noise = self._noise.get(key)
-        if noise is None:
-            if len(self._noise) > 8:
-                self._noise.clear()
-            stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
-            position = dt * s.process_position_density ** 2
-            velocity = dt * s.process_accel_density ** 2
-            noise = self._noise[key] = np.array([position] * 3 + [velocity] * 3 + [
-                dt * (c * stance + (1.0 - c) * swing) for c in trust for _ in range(3)])
+        # P: accumulated in (T, N) and applied at the next correction (_propagate_covariance)
+        stance, swing = s.process_foot_stance_density ** 2, s.process_foot_swing_density ** 2
+        T, pp, pv, vv, feet = self._pending or (0.0, 0.0, 0.0, 0.0, (0.0,) * NUM_LEGS)
+        self._pending = (
+            T + dt, pp + dt * (2.0 * pv + dt * vv) + dt * s.process_position_density ** 2,
+            pv + dt * vv, vv + dt * s.process_accel_density ** 2,
+            [f + dt * (c * stance + (1.0 - c) * swing) for f, c in zip(feet, trust)])
+
+    def _propagate_covariance(self) -> None:
+        """Apply the predicts since the last correction to P. One predict over dt is
+        P <- A(dt) P A(dt)^T + Q dt, A(dt) = I + dt E (E maps v into p, E^2 = 0), Q diagonal:
+        q_p, q_v per axis, q_f,i = c_i q_stance + (1 - c_i) q_swing per foot. Since
+        A(dt2) A(dt1) = A(dt1 + dt2), the predicts over dt_1..dt_n are P <- A(T) P A(T)^T + N
+        with T = sum dt_k and N the noise carried along: N <- A(dt) N A(dt)^T + Q dt, which
+        keeps N's shape (the same on each axis): its pp, pv (= vp), vv and foot diagonals,
+            N_pp += dt (2 N_pv + dt N_vv) + q_p dt,  N_pv += dt N_vv,  N_vv += q_v dt,
+            N_f,i += q_f,i dt
+        (plain floats in _predict; one A P A^T here instead of one per predict)."""
+        if self._pending is None:
+            return
+        T, pp, pv, vv, feet = self._pending
+        self._pending = None
+        A = _IDENTITY.copy()
+        A.ravel()[_PV_ENTRIES[:3]] = T                  # A[p_j, v_j] = T
         P = self._P = A @ self._P @ A.T
-        diagonal = P.ravel()[::STATE_DIM + 1]           # a view: P is C-contiguous
-        diagonal += noise
+        flat = P.ravel()                                # a view: P is C-contiguous
+        diagonal = flat[::STATE_DIM + 1]
+        diagonal += [pp] * 3 + [vv] * 3 + [f for f in feet for _ in range(3)]
+        flat[_PV_ENTRIES] += pv
 
     def _correct(self, relative: list, velocities: list, trust: list) -> None:
         """The KF update with the rows of H (z = H x + noise): feet_i - p = relative_i (all
@@ -382,6 +392,7 @@ class StateEstimator:
         legs; K^T = S^-1 H P with S = H P H^T + diag(variances) (one Cholesky solve, LU if
         S is not numerically positive definite); x += K (z - H x); P <- sym(P - K H P)."""
         s = self.settings
+        self._propagate_covariance()
         legs = self._stance_legs_passing_the_gate(velocities, trust)
         key = tuple(legs)
         cached = self._H.get(key)
@@ -390,9 +401,9 @@ class StateEstimator:
             cached = self._H[key] = (H, np.ascontiguousarray(H.T))
         H, HT = cached
         x = self._x
-        px, py, pz, vx, vy, vz = x[0:6]
+        vx, vy, vz = x[3:6]
         feet = x[6:]
-        innovation = [relative[k] - (feet[k] - (px, py, pz)[k % 3]) for k in range(12)]
+        innovation = [r - (f - p) for r, f, p in zip(relative, feet, x[0:3] * NUM_LEGS)]
         height = s.ground_height_m + self.foot_radius_m
         for i in legs:
             ux, uy, uz = velocities[i]
@@ -405,12 +416,15 @@ class StateEstimator:
             variances += [velocity_variance / trust[i]] * 3
         variances += [height_variance / trust[i] for i in legs]
         PHt = self._P @ HT
+        HP = PHt.T
         S = H @ PHt
         diagonal = S.ravel()[::S.shape[0] + 1]          # a view: S is C-contiguous
         diagonal += variances
-        HP = PHt.T
-        _, Kt, info = lapack.dposv(S, HP)
-        if info != 0:
+        # S.T: the Fortran-ordered view LAPACK factors in place (a C-ordered S is copied)
+        _, Kt, info = lapack.dposv(S.T, HP, overwrite_a=1)
+        if info != 0:                   # not numerically positive definite: LU on S again
+            S = H @ PHt
+            S.ravel()[::S.shape[0] + 1] += variances
             _, _, Kt, info = lapack.dgesv(S, HP)
             if info != 0:
                 raise np.linalg.LinAlgError('state estimator: singular innovation covariance')

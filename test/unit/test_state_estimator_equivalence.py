@@ -294,3 +294,51 @@ def test_bad_input_raises_the_same_message_error_as_the_reference():
                 messages.append(str(error))
         assert len(messages) == 2 and messages[0] == messages[1], messages
 
+
+
+def test_a_covariance_that_is_not_positive_definite_takes_the_lu_path_as_the_reference(
+        monkeypatch):
+    """An indefinite innovation covariance (negative velocity variances: only rounding or a
+    caller's bad state gives them) fails the Cholesky solve; the LU fallback gives what the
+    reference's np.linalg.solve gives."""
+    from srbmpc_ros.core import state_estimator
+    lu_calls = []
+    dgesv = state_estimator.lapack.dgesv
+    monkeypatch.setattr(state_estimator.lapack, 'dgesv',
+                        lambda *args, **kw: lu_calls.append(1) or dgesv(*args, **kw))
+    base = StateEstimator.from_robot(ROBOT)
+    imu = ImuReading(1.0, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3), -GRAVITY)
+    new, reference = (cls(base.kinematics, base.settings, 0.015)
+                      for cls in (StateEstimator, _PreRewriteEstimator))
+    for estimator in (new, reference):
+        estimator.update(1.0, imu, Q0, np.zeros(12), np.ones(4))
+        estimator._P[_V, _V] = -np.eye(3)
+    got, want = (e.correct(1.0, np.eye(3), np.zeros(3), Q0, np.full(12, 0.01), np.ones(4))
+                 for e in (new, reference))
+    assert reference.gates[-1][1] == [0, 1, 2, 3]        # every leg in: S is indefinite
+    assert lu_calls
+    _close('v_world', got.v_world, want.v_world, 'lu')
+    _close('P', new._P, reference._P, 'lu')
+
+
+def test_the_fusion_geodesic_equals_r0_exp_u_log_r0t_r1():
+    """sensor_fusion.geodesic (the attitude between two IMU samples, a slerp in plain
+    floats) against so3's R0 exp(u log(R0^T R1)): to 1e-12 up to 3 rad between the samples
+    (to 1e-9 at 3.14, where the reference's log loses digits), both quaternion signs, any
+    norm, small angles through the series."""
+    from srbmpc_ros.core.sensor_fusion import geodesic
+    rng = np.random.default_rng(3)
+    for angle, tol in ((0.0, 1e-12), (1e-9, 1e-12), (1e-5, 1e-12), (0.99e-4, 1e-12),
+                       (1.01e-4, 1e-12), (0.01, 1e-12), (1.0, 1e-12), (3.0, 1e-12),
+                       (3.14, 1e-9)):
+        for _ in range(50):
+            q0 = rng.normal(size=4)
+            R0 = so3.matrix_from_quat(q0 / np.linalg.norm(q0))
+            axis = rng.normal(size=3)
+            q1 = so3.quat_from_matrix(R0 @ so3.exp(angle * axis / np.linalg.norm(axis)))
+            q1 = q1 * rng.choice([-1.0, 1.0]) * rng.uniform(0.9, 1.1)
+            R1 = so3.matrix_from_quat(q1 / np.linalg.norm(q1))
+            u = float(rng.choice([0.0, 1.0, rng.uniform()]))
+            np.testing.assert_allclose(geodesic(q0, q1, u),
+                                       R0 @ so3.exp(u * so3.log(R0.T @ R1)), rtol=0, atol=tol,
+                                       err_msg=f'angle {angle} u {u}')
