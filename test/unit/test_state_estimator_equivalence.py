@@ -213,15 +213,16 @@ def _inputs(rng, trot_phase: float):
 
 
 def test_filter_equals_the_pre_rewrite_reference_on_random_sequences():
-    """Both filters on the same inputs: update(), and predict() then correct() (correct at
-    its own time predicts with the held acceleration; predict without contact uses the last
-    trust); reset with and without an initial position and velocity; time steps of 0;
+    """Both filters on the same inputs: update(), and 1-3 predict() then correct() (correct
+    at its own time predicts with the held acceleration; predict without contact uses the
+    last trust); reset with and without an initial position and velocity; time steps of 0;
     settings with a tight gate (legs fail it), a foot radius of 0 and a raised ground. State,
     covariance and the estimate agree to EQUAL_TOL at every call, and the branches occurred."""
     rng = np.random.default_rng(23)
     base = StateEstimator.from_robot(ROBOT)
     counts = dict(no_candidate=0, all_four_pass=0, some_fail=0, ramp=0, zero_dt=0,
-                  init_given_p=0, init_from_feet=0, split_predict=0, empty_gate_result=0)
+                  init_given_p=0, init_from_feet=0, split_predict=0, three_predicts=0,
+                  empty_gate_result=0)
     for sequence in range(SEQUENCES):
         settings = base.settings
         if sequence % 3 == 1:
@@ -248,12 +249,17 @@ def test_filter_equals_the_pre_rewrite_reference_on_random_sequences():
             counts['ramp'] += bool(np.any((clipped > 0.0) & (clipped < 1.0)))
             imu = ImuReading(t, quat, w, f)
             split = call % 3 == 2
-            if split:           # predict to t, correct later (the held acceleration)
-                counts['split_predict'] += 1
-                a_world = imu.R_world_body @ f + GRAVITY
-                t_correct = t + float(rng.choice([0.0, 0.0005]))
-                for estimator in (new, reference):
-                    estimator.predict(t, a_world, None if call == 5 else contact)
+            if split:           # 1-3 predicts (as for IMU samples between two joint
+                counts['split_predict'] += 1        # states), then correct, maybe later
+                predicts = int(rng.integers(1, 4))  # (with the held acceleration)
+                counts['three_predicts'] += predicts == 3
+                for k in range(predicts):
+                    a_world = imu.R_world_body @ f + GRAVITY + rng.normal(0.0, 1.0, 3)
+                    t_k = t + 0.0005 * k
+                    trust = None if call == 5 else _contact(rng) if k else contact
+                    for estimator in (new, reference):
+                        estimator.predict(t_k, a_world, trust)
+                t_correct = t_k + float(rng.choice([0.0, 0.0005]))
                 got, want = (e.correct(t_correct, imu.R_world_body, w, q, qd, contact)
                              for e in (new, reference))
                 t = t_correct
