@@ -3,6 +3,7 @@
 Conventions: R maps body-frame vectors to the world frame; vec() stacks columns
 (Fortran order), as the Kronecker identities of the paper's eq. (15) assume.
 """
+import math
 import warnings
 
 import numpy as np
@@ -212,3 +213,33 @@ def solve3_rows(A: list, b: list) -> list:
                 (p * co1 + q * (a * i - c * g) + r * (c * d - a * f)) / det,
                 (p * co2 + q * (b_ * g - a * h) + r * (a * e - b_ * d)) / det)
     return out
+
+
+def geodesic(quat0_xyzw, quat1_xyzw, u: float) -> np.ndarray:
+    """R0 exp(u log(R0^T R1)) (3, 3), R0 and R1 the rotations of two quaternions (x, y, z,
+    w; normalised here), u in [0, 1]: the slerp on the short arc, in plain floats (log
+    and exp on 3x3 arrays cost ~15 numpy calls). r = conj(q0) q1 = (sin(phi) a,
+    cos(phi)), sign-flipped to cos(phi) >= 0 (R0^T R1 turns by 2 phi in [0, pi] about a);
+    q = q0 r^u with r^u = (sin(u phi) a, cos(u phi)); R = matrix_from_quat(q)."""
+    x0, y0, z0, w0 = _unit(quat0_xyzw)
+    x1, y1, z1, w1 = _unit(quat1_xyzw)
+    rw = w0 * w1 + x0 * x1 + y0 * y1 + z0 * z1                  # conj(q0) q1
+    rx = w0 * x1 - w1 * x0 - (y0 * z1 - z0 * y1)
+    ry = w0 * y1 - w1 * y0 - (z0 * x1 - x0 * z1)
+    rz = w0 * z1 - w1 * z0 - (x0 * y1 - y0 * x1)
+    if rw < 0.0:
+        rw, rx, ry, rz = -rw, -rx, -ry, -rz
+    sin_phi = math.sqrt(rx * rx + ry * ry + rz * rz)
+    phi = math.atan2(sin_phi, rw)
+    # sin(u phi) / sin(phi); its series below 1e-4 rad (error ~phi^4 / 100)
+    k = math.sin(u * phi) / sin_phi if phi > 1e-4 else u * (1.0 + (1.0 - u * u) * phi * phi / 6.0)
+    vx, vy, vz, vw = k * rx, k * ry, k * rz, math.cos(u * phi)  # r^u
+    return matrix_from_quat((                               # q0 r^u
+        w0 * vx + vw * x0 + (y0 * vz - z0 * vy), w0 * vy + vw * y0 + (z0 * vx - x0 * vz),
+        w0 * vz + vw * z0 + (x0 * vy - y0 * vx), w0 * vw - (x0 * vx + y0 * vy + z0 * vz)))
+
+
+def _unit(quat) -> list:
+    x, y, z, w = np.asarray(quat, dtype=float).tolist()
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return [x / n, y / n, z / n, w / n]

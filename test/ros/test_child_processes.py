@@ -12,14 +12,14 @@ import pytest
 pytest.importorskip('rclpy')
 pytestmark = pytest.mark.ros
 
-PARENT = r'''
+PARENT = r"""
 import sys, time
 from srbmpc_ros.tools.processes import Children, child_environment, node_command
 children = Children()
 child = children.start(node_command('gait_scheduler_node'), child_environment())
 print(child.pid, flush=True)
 time.sleep(600)
-'''
+"""
 #: wall budget for the orphan to go: a slow machine only takes longer, never fails faster
 BUDGET_S = 60.0
 

@@ -328,11 +328,11 @@ def test_a_covariance_that_is_not_positive_definite_takes_the_lu_path_as_the_ref
 
 
 def test_the_fusion_geodesic_equals_r0_exp_u_log_r0t_r1():
-    """sensor_fusion.geodesic (the attitude between two IMU samples, a slerp in plain
+    """so3.geodesic (the attitude between two IMU samples, a slerp in plain
     floats) against so3's R0 exp(u log(R0^T R1)): to 1e-12 up to 3 rad between the samples
     (to 1e-9 at 3.14, where the reference's log loses digits), both quaternion signs, any
     norm, small angles through the series."""
-    from srbmpc_ros.core.sensor_fusion import geodesic
+    from srbmpc_ros.core.so3 import geodesic
     rng = np.random.default_rng(3)
     for angle, tol in ((0.0, 1e-12), (1e-9, 1e-12), (1e-5, 1e-12), (0.99e-4, 1e-12),
                        (1.01e-4, 1e-12), (0.01, 1e-12), (1.0, 1e-12), (3.0, 1e-12),
