@@ -109,8 +109,9 @@ SIM = (
           'rate', (10.0, 10000.0)),
     Param('ground_truth_rate_hz', DOUBLE, 100.0, 'ground_truth/odom and '
           'ground_truth/foot_forces rate', (1.0, 10000.0)),
-    Param('clock_rate_hz', DOUBLE, 250.0, "/clock rate (sim time for the nodes' timers and "
-          'staleness checks; their control inputs carry their own stamps)', (1.0, 10000.0)),
+    Param('clock_rate_hz', DOUBLE, 100.0, "/clock rate (sim time for the nodes' timers and "
+          'realtime staleness checks, which it lags by at most a period; control inputs carry '
+          'their own stamps)', (1.0, 10000.0)),
     Param('real_time_factor', DOUBLE, 1.0, 'realtime: sim time advances at this factor of the '
           'wall clock and never waits', (0.001, 1.0)),
     Param('imu_phase_offset', DOUBLE, 0.25, 'realtime: IMU sample times after the encoder '
