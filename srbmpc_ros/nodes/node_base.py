@@ -14,6 +14,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 from ..errors import ConfigError, MessageError
 from . import conversions as cv
@@ -247,17 +248,25 @@ def make_executor(kind: str, context=None):
     return rclpy.executors.SingleThreadedExecutor(context=context)
 
 
+def spin_for(executor, timeout_s: float) -> None:
+    """Run callbacks for timeout_s (wall s) in the executor's own loop. spin_once returns to
+    Python after every callback (the EventsExecutor's loop is C++): in the one-process
+    lock-step stack, ~7000 callbacks per sim second, that cost 2-9 % of its speed. A fresh
+    future that never completes: the executor adds a done-callback to it at each call."""
+    executor.spin_until_future_complete(Future(), timeout_sec=timeout_s)
+
+
 def spin_until_shutdown(executor, nodes, context=None) -> None:
     """Spin until SIGINT/SIGTERM shut the context down. EventsExecutor.spin() does not
-    return on shutdown, so this polls in short spin_once slices."""
+    return on shutdown, so this polls in short spin_for slices."""
     for node in nodes:
         executor.add_node(node)
     try:
         while rclpy.ok(context=context):
             try:
-                executor.spin_once(timeout_sec=0.1)
+                spin_for(executor, 0.1)
             except RuntimeError:
-                # EventsExecutor raises from a spin_once that a shutdown interrupts
+                # EventsExecutor raises from a spin that a shutdown interrupts
                 if rclpy.ok(context=context):
                     raise
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

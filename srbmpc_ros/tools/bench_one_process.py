@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from ..core.robot import load_robot
 from ..nodes import conversions as cv
 from ..nodes.bringup import ExecutorThread, Stack
-from ..nodes.node_base import make_executor
+from ..nodes.node_base import make_executor, spin_for
 from .bench_processes import TimedProbe, TruthProbe
 from .stack_demo import summary
 
@@ -97,7 +97,7 @@ def run_one_process(mode: str = 'lockstep', duration_s: float = 3.0, factor: flo
             sim.advance()
             while sim.t_ns < stop_ns - half_ns:
                 _check_time(began, wall_limit_s)
-                spinner.spin_once(timeout_sec=0.05)
+                spin_for(spinner, 0.01)
         wall = time.monotonic() - start_wall
         cpu = time.process_time() - start_cpu
         sim_s = (sim.t_ns - start_ns) / cv.NS_PER_S
