@@ -24,7 +24,7 @@ from rclpy.parameter import Parameter
 from ..errors import ConfigError, SrbMpcError
 from . import parameters
 from .loop_priority import LoopPriority
-from .node_base import make_executor, spin_for, spin_until_shutdown
+from .node_base import make_executor, spin_until_shutdown
 from .wiring import Wiring, wiring
 
 
@@ -154,7 +154,7 @@ class ExecutorThread:
         try:
             while not self._stop.is_set() and rclpy.ok(context=self._context):
                 try:
-                    spin_for(self.executor, 0.05)
+                    self.executor.spin_once(timeout_sec=0.05)   # realtime: per callback
                 except RuntimeError:
                     if rclpy.ok(context=self._context) and not self._stop.is_set():
                         raise

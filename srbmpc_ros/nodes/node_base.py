@@ -251,20 +251,34 @@ def make_executor(kind: str, context=None):
 def spin_for(executor, timeout_s: float) -> None:
     """Run callbacks for timeout_s (wall s) in the executor's own loop. spin_once returns to
     Python after every callback (the EventsExecutor's loop is C++): in the one-process
-    lock-step stack, ~7000 callbacks per sim second, that cost 2-9 % of its speed. A fresh
-    future that never completes: the executor adds a done-callback to it at each call."""
+    lock-step stack, ~7000 callbacks per sim second, that cost 2-9 % of its speed. Realtime
+    keeps the per-callback loop it was measured with: the one benchmark run with this in the
+    realtime threads too answered slower (median 2.0-2.1 ms against 1.5-1.6 in the runs
+    before it), which a direct comparison (two 1.5 s runs each at factor 0.1) did not
+    separate from the machine's spread. A fresh future that never completes: the executor
+    adds a done-callback to it at each call."""
     executor.spin_until_future_complete(Future(), timeout_sec=timeout_s)
 
 
+def spin_slice(executor, timeout_s: float, realtime: bool) -> None:
+    """One slice of a spin loop: per callback in realtime (latency), spin_for in lock-step
+    (throughput)."""
+    if realtime:
+        executor.spin_once(timeout_sec=timeout_s)
+    else:
+        spin_for(executor, timeout_s)
+
+
 def spin_until_shutdown(executor, nodes, context=None) -> None:
-    """Spin until SIGINT/SIGTERM shut the context down. EventsExecutor.spin() does not
-    return on shutdown, so this polls in short spin_for slices."""
+    """Spin until SIGINT/SIGTERM shut the context down, in slices (spin_slice; realtime if
+    any node is). EventsExecutor.spin() does not return on shutdown, so this polls."""
+    realtime = any(getattr(node, 'mode', 'lockstep') == 'realtime' for node in nodes)
     for node in nodes:
         executor.add_node(node)
     try:
         while rclpy.ok(context=context):
             try:
-                spin_for(executor, 0.1)
+                spin_slice(executor, 0.1, realtime)
             except RuntimeError:
                 # EventsExecutor raises from a spin that a shutdown interrupts
                 if rclpy.ok(context=context):
