@@ -584,9 +584,6 @@ def odometry_from_msg(msg: Odometry) -> BodyState:
 
 
 # ---- contact plan -------------------------------------------------------------------------
-_LEG_KEY = cdr.strings_key_of(LEGS)
-
-
 #: positions = stance flags, velocities = swing progress, no accelerations, efforts = phase
 #: durations, 4 each (one per leg)
 _PLAN_CODEC = TrajectoryCodec(LEGS, (NUM_LEGS, NUM_LEGS, 0, NUM_LEGS))
@@ -598,41 +595,13 @@ def contact_plan_bytes(plan: ContactPlan) -> bytes:
     return _PLAN_CODEC.encode(plan.t_ns, plan.gait, values, plan.step_ns)
 
 
-def _contact_plan_fields(data: bytes):
-    """(t_ns, gait, values (points, 3, 4): stance, progress, duration; time_from_start (ns)):
-    this stack's layout in one pass, any other sequentially."""
-    fields = _PLAN_CODEC.decode(data)
-    if fields is not None:
-        values, times = fields
-        r = cdr.Reader(data)
-        t_ns, gait = cdr.read_header(r)
-        return t_ns, gait, values.reshape(-1, 3, NUM_LEGS), times
-    r = cdr.Reader(data)
-    t_ns, gait = cdr.read_header(r)
-    if r.strings_key() != _LEG_KEY:
-        raise MessageError(f'contact plan joint_names must be {list(LEGS)}')
-    points = r.u32()
-    if not 2 <= points <= 10_000:
-        raise MessageError(f'contact plan has {points} points, expected >= 2')
-    rows, times = [], np.empty(points, dtype=np.int64)
-    for k in range(points):
-        stance, progress, _, duration = r.f64_seqs(4)
-        rows += (stance, progress, duration)
-        times[k] = r.time_ns()
-    if any(row.size != NUM_LEGS for row in rows):
-        raise MessageError(f'contact plan points must carry {NUM_LEGS} stance flags, '
-                           f'progresses and durations')
-    return t_ns, gait, np.concatenate(rows).reshape(points, 3, NUM_LEGS), times
-
-
 @decoded_once
 def contact_plan_from_bytes(data: bytes) -> ContactPlan:
-    t_ns, gait, values, times = _contact_plan_fields(data)
+    t_ns, gait, values, times = _PLAN_CODEC.read(data, 'contact plan', min_points=2)
     points = values.shape[0]
+    values = values.reshape(points, 3, NUM_LEGS)
     if not gait:
         raise MessageError('contact plan names no gait (header.frame_id is empty)')
-    if not 2 <= points <= 10_000:
-        raise MessageError(f'contact plan has {points} points, expected >= 2')
     if not np.isfinite(values).all():
         raise MessageError('contact plan is not finite')
     flags, progress, duration = values[:, 0], values[:, 1], values[:, 2]
@@ -705,7 +674,6 @@ class GrfPlan:
         return self.t_ns + self.step_ns
 
 
-_GRF_KEY = cdr.strings_key_of(GRF_NAMES)
 
 
 #: efforts only: the 12 forces (per leg fx, fy, fz)
@@ -717,26 +685,8 @@ def _force_points_bytes(t_ns: int, forces: np.ndarray, step_ns: int, frame_id: s
 
 
 def _force_points_from_bytes(data: bytes, label: str):
-    fields = _FORCES_CODEC.decode(data)
-    if fields is not None:
-        values, times = fields
-        t_ns = cdr.unpack_time(data, 4)
-        forces = values.reshape(-1, NUM_LEGS, 3)
-    else:
-        r = cdr.Reader(data)
-        t_ns, _ = cdr.read_header(r)
-        if r.strings_key() != _GRF_KEY:
-            raise MessageError(f'{label} joint_names must be {list(GRF_NAMES)}')
-        points = r.u32()
-        if not 1 <= points <= 10_000:
-            raise MessageError(f'{label} has {points} points')
-        rows, times = [], np.empty(points, dtype=np.int64)
-        for k in range(points):
-            rows.append(r.f64_seqs(4)[3])
-            times[k] = r.time_ns()
-        if any(row.size != 3 * NUM_LEGS for row in rows):
-            raise MessageError(f'{label} points must carry {3 * NUM_LEGS} efforts')
-        forces = np.concatenate(rows).reshape(points, NUM_LEGS, 3)
+    t_ns, _, values, times = _FORCES_CODEC.read(data, label)
+    forces = values.reshape(-1, NUM_LEGS, 3)
     if not np.isfinite(forces).all():
         raise MessageError(f'{label} is not finite')
     return t_ns, forces, times

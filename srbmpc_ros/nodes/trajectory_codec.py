@@ -111,7 +111,9 @@ class TrajectoryCodec:
     def __init__(self, names: Sequence[str], lengths: Tuple[int, int, int, int],
                  keep: int = 32) -> None:
         self.names = cdr.NameTable(names)
+        self.key = cdr.strings_key_of(names)
         self.lengths, self.keep = tuple(lengths), keep
+        self.width = sum(self.lengths)
         self._layouts: Dict[Tuple[int, int], TrajectoryLayout] = {}
 
     def layout(self, frame_len: int, points: int) -> TrajectoryLayout:
@@ -142,3 +144,37 @@ class TrajectoryCodec:
         if not 1 <= points <= MAX_POINTS or end + 8 * points > len(data):
             return None
         return self.layout(frame_len, points).decode(data)
+
+    def read(self, data, label: str, min_points: int = 1):
+        """(t_ns, frame_id, values (points, width), time_from_start (points,) ns) of any
+        message of this kind: this layout in one pass, any other sequentially (the sequences
+        of length 0 here are skipped whatever they hold). Raises MessageError naming `label`
+        for other joint names, a point count outside [min_points, MAX_POINTS] or sequences of
+        other lengths."""
+        fields = self.decode(data)
+        r = cdr.Reader(data)
+        t_ns, frame_id = cdr.read_header(r)
+        if fields is not None:
+            if fields[0].shape[0] < min_points:
+                raise MessageError(f'{label} has {fields[0].shape[0]} points, expected '
+                                   f'{min_points} to {MAX_POINTS}')
+            return (t_ns, frame_id, *fields)
+        if r.strings_key() != self.key:
+            raise MessageError(f'{label} joint_names must be {self.names.texts}')
+        points = r.u32()
+        if not min_points <= points <= MAX_POINTS:
+            raise MessageError(f'{label} has {points} points, expected {min_points} to '
+                               f'{MAX_POINTS}')
+        rows, times = [], np.empty(points, dtype=np.int64)
+        for k in range(points):
+            sequences = r.f64_seqs(4)
+            for n, values in zip(self.lengths, sequences):
+                if n and values.size != n:
+                    raise MessageError(
+                        f'{label} points must carry {self.lengths} values (positions, '
+                        f'velocities, accelerations, efforts), got '
+                        f'{[v.size for v in sequences]}')
+                if n:
+                    rows.append(values)
+            times[k] = r.time_ns()
+        return t_ns, frame_id, np.concatenate(rows).reshape(points, self.width), times

@@ -1,4 +1,5 @@
 """Round trips and validation of the message conversions (no spinning needed)."""
+import dataclasses
 import math
 
 import numpy as np
@@ -243,6 +244,12 @@ def test_malformed_trajectories_are_rejected_not_misread():
             cv.contact_plan_from_bytes.uncached(bytes(bad))
     with pytest.raises(MessageError):
         cv.contact_plan_from_bytes.uncached(bytes(data[:-9]))
+    one_point = sample_gait(load_gait('trot'), 1_000_000_000, 10_000_000, 2)
+    one_point = cv.contact_plan_bytes(dataclasses.replace(
+        one_point, stance=one_point.stance[:1], progress=one_point.progress[:1],
+        duration_s=one_point.duration_s[:1]))
+    with pytest.raises(MessageError, match='1 points'):
+        cv.contact_plan_from_bytes.uncached(one_point)
     bad = bytearray(data)
     struct.pack_into('<d', bad, layout.size - 8 - 8, math.nan)   # the last duration
     with pytest.raises(MessageError, match='not finite'):
