@@ -32,7 +32,7 @@ from sensor_msgs.msg import Imu, JointState
 from ..errors import ConfigError
 from ..nodes import conversions as cv
 from ..nodes.bringup import Stack
-from ..nodes.node_base import RELIABLE, make_executor, spin_for
+from ..nodes.node_base import RELIABLE, make_executor, spin_slice
 from .run_data import fallen, ground_relative
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -187,7 +187,7 @@ def run_stack(scenario: Scenario, wall_limit_s: float = 900.0, *,
             if stack.wiring.mode == 'lockstep':
                 sim_node.advance()
             while sim_node.t_ns < cv.seconds_to_ns(stop) - sim_node.dt_ns // 2:
-                spin_for(executor, 0.01)
+                spin_slice(executor, 0.01, stack.realtime)   # as bringup spins it
                 now = time.monotonic()
                 if now - start > wall_limit_s:
                     raise TimeoutError(f'stack run exceeded {wall_limit_s} s of wall time')
