@@ -675,7 +675,6 @@ class GrfPlan:
 
 
 
-
 #: efforts only: the 12 forces (per leg fx, fy, fz)
 _FORCES_CODEC = TrajectoryCodec(GRF_NAMES, (0, 0, 0, 3 * NUM_LEGS))
 

@@ -1,17 +1,17 @@
 """The wire layout of a trajectory_msgs/JointTrajectory whose points all carry sequences of
 the same lengths, encoded and decoded in one pass over precomputed byte offsets.
 
-The stack's JointTrajectory topics are of this kind: the contact plan (per point positions =
-the 4 stance flags, velocities = the 4 swing progresses, no accelerations, efforts = the 4
-phase durations), the GRFs and the simulator's foot forces (efforts = 12 forces). Written
-field by field (cdr.Writer / cdr.Reader) a 60-point contact plan took ~2 ms to encode and
-as long to decode, in the scheduler and again in each of its three subscribers, every MPC
-tick. A layout is built once per (frame_id length, number of points): the template bytes
-with every count field in place, and the byte positions of every float64 and of every
-time_from_start, so that encoding is one copy and two scatters and decoding one check of
-the names and counts and two gathers. A message laid out otherwise (another writer's
-padding, non-empty accelerations, ...) is not this layout: `decode` returns None and the
-caller reads it sequentially. Pure numpy (no rclpy).
+The stack's JointTrajectory topics are of this kind: the contact plan (per point positions
+= the 4 stance flags, velocities = the 4 swing progresses, no accelerations, efforts = the
+4 phase durations), the GRFs and the simulator's foot forces (efforts = 12 forces). Written
+field by field (cdr.Writer / cdr.Reader) a 60-point contact plan took 0.85-2 ms to encode
+and as long to decode (load 0.5-3), in the scheduler and again in each of its three
+subscribers, every MPC tick. A layout is built once per (frame_id length, number of
+points): the template bytes with every count field in place, and the byte positions of
+every float64 and of every time_from_start, so that encoding is one copy and two scatters
+and decoding one check of the names and counts and two gathers. A message laid out
+otherwise (another writer's padding, non-empty accelerations, ...) is not this layout:
+`decode` returns None and the caller reads it sequentially. Pure numpy (no rclpy).
 """
 from typing import Dict, Optional, Sequence, Tuple
 
